@@ -69,10 +69,10 @@ def artificial_viscosity(vdotr, r2, h, alpha_c0, rhobar, eta2):
 
     ``mu_ij = h v_ij . r_ij/(r2 + eta2)``; ``alpha_c0 = alpha c0`` (``cbar = c0``, as DualSPHysics).
     """
-    if vdotr < ZERO:
-        mu = h * vdotr / (r2 + eta2)
-        return -alpha_c0 * mu / rhobar
-    return ZERO
+    # min() rather than a branch: approach or recession is a coin toss per pair, and a
+    # mispredicted branch costs more than the arithmetic it would skip.
+    mu = h * min(vdotr, ZERO) / (r2 + eta2)
+    return -alpha_c0 * mu / rhobar
 
 
 def momentum_factor(p_i, p_j, rho_i, rho_j, pi_ij, mass_j, fac):
