@@ -75,9 +75,10 @@ def artificial_viscosity(vdotr, r2, h, alpha_c0, rhobar, eta2):
     return -alpha_c0 * mu / rhobar
 
 
-def momentum_factor(p_i, p_j, rho_i, rho_j, pi_ij, mass_j, fac):
-    """Scalar ``S`` with ``dv_i/dt += S r_ij``: Eq. 5, ``-m_j ((P_i+P_j)/(rho_i rho_j) + Pi_ij) F``."""
-    return -mass_j * ((p_i + p_j) / (rho_i * rho_j) + pi_ij) * fac
+def momentum_factor(p_i, p_j, inv_rho_i, inv_rho_j, pi_ij, mass_j, fac):
+    """Scalar ``S`` with ``dv_i/dt += S r_ij``: Eq. 5, ``-m_j ((P_i+P_j)/(rho_i rho_j) + Pi_ij) F``,
+    from the inverse densities (the caller needs ``1/rho_j`` for the volume as well)."""
+    return -mass_j * ((p_i + p_j) * inv_rho_i * inv_rho_j + pi_ij) * fac
 
 
 def viscous_dt_rate(vdotr, r2, h, eta2):

@@ -99,6 +99,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         vxi, vzi = vel[0, i], vel[DIM - 1, i]
         vyi = vel[1, i] if DIM == 3 else 0.0
         rhoi, pi = rho[i], press[i]
+        inv_rhoi = 1.0 / rhoi
         hyd_i = prm.hydro_coef * hydrostatic_scale(rhoi, prm.rho0) if DIFF == 2 else 0.0
         ax = ay = az = 0.0
         dr = 0.0
@@ -119,10 +120,11 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
                     vdotr = vxi * rx + vyi * ry + vzi * rz
                     rhoj = rho[j]
+                    inv_rhoj = 1.0 / rhoj
                     dr += continuity_term(mass, vdotr, fac)
                     visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0_bound,
                                                 0.5 * (rhoi + rhoj), eta2)
-                    s = momentum_factor(pi, press[j], rhoi, rhoj, visc, mass, fac)
+                    s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
                     ax += s * rx
                     ay += s * ry
                     az += s * rz
@@ -138,17 +140,18 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     if DIM == 3:
                         vdotr += (vyi - vel[1, j]) * ry
                     rhoj = rho[j]
+                    inv_rhoj = 1.0 / rhoj
                     dr += continuity_term(mass, vdotr, fac)
                     if DIFF != 0:
                         ddr = rhoj - rhoi
                         if DIFF == 2:
                             x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
                             ddr -= hydrostatic_density_difference(x_h, rhoi)
-                        dr += density_diffusion_term(ddr, r2, fac, mass / rhoj,
+                        dr += density_diffusion_term(ddr, r2, fac, mass * inv_rhoj,
                                                      prm.diff_coef, eta2)
                     visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0,
                                                 0.5 * (rhoi + rhoj), eta2)
-                    s = momentum_factor(pi, press[j], rhoi, rhoj, visc, mass, fac)
+                    s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
                     ax += s * rx
                     ay += s * ry
                     az += s * rz
