@@ -4,7 +4,9 @@ Cells are numbered with x fastest (``key = cx + nx (cy + ny cz)``; in 2D ``ny = 
 so the three cells ``cx-1 .. cx+1`` of a row are contiguous: with particles sorted by key and a
 prefix table ``start`` (``start[c]`` is the first particle of cell ``c``, ``start[c+1]`` the end),
 the neighbours of a particle are 3 contiguous ranges in 2D and 9 in 3D. The grid has one empty
-padding cell on every side so that ``cx - 1`` and ``cx + 1`` always exist.
+padding cell on every side so that ``cx - 1`` and ``cx + 1`` always exist. Each range is trimmed
+to the cells that reach within the support of the particle (:func:`row_cells`): a fifth fewer
+candidates in 3D, none lost.
 
 Particles that must not take part (excluded fluid) get the key ``ncells`` and sort to the end.
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -53,6 +56,64 @@ def cell_key(x, y, z, ox, oy, oz, inv_cell, nx, ny, nz):
     cz = min(max(int((z - oz) * inv_cell), 1), nz - 2)
     cy = 0 if ny == 1 else min(max(int((y - oy) * inv_cell), 1), ny - 2)
     return cx + nx * (cy + ny * cz)
+
+
+@njit(cache=True, inline="always")
+def face_gap2(side, f, cell):
+    """Squared distance from a point ``f`` past its cell's lower face (along one axis) to the
+    adjacent cell on ``side`` (-1, 0 or +1): ``f``, 0 or ``cell - f``, at least 0 (a point whose
+    key was clamped can lie outside its cell)."""
+    if side < 0:
+        g = max(f, 0.0)
+    elif side > 0:
+        g = max(cell - f, 0.0)
+    else:
+        g = 0.0
+    return g * g
+
+
+@njit(cache=True, inline="always")
+def row_span(cx, fx, gap2, cell, support2):
+    """Cells ``lo .. hi - 1`` of the row ``cx - 1 .. cx + 1`` that can hold a neighbour of a point
+    ``fx`` past the lower face of cell ``cx``, with ``gap2`` its squared distance to the row in
+    the other axes: a cell whose nearest face is a support away or further is left out, the whole
+    row when ``gap2`` is. The range stays contiguous, and what is left out could only hold pairs
+    with ``r^2 >= support2``, which the pair loops skip anyway."""
+    if gap2 >= support2:
+        return cx, cx
+    lo = cx - 1 if face_gap2(-1, fx, cell) + gap2 < support2 else cx
+    hi = cx + 2 if face_gap2(1, fx, cell) + gap2 < support2 else cx + 1
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, cell, support2):
+    """Cell-table indices ``a, b``: the neighbours of a point in cell ``(cx, cy, cz)``, at
+    ``(fx, fy, fz)`` past its lower faces, in the row ``(dy, dz)`` are particles
+    ``start[a] .. start[b] - 1`` (see :func:`row_span`)."""
+    gap2 = face_gap2(dz, fz, cell) + face_gap2(dy, fy, cell)
+    lo, hi = row_span(cx, fx, gap2, cell, support2)
+    base = nx * ((cy + dy) + ny * (cz + dz))
+    return base + lo, base + hi
+
+
+@njit(cache=True, inline="always")
+def key_cell(c, x, y, z, nx, ny, prm):
+    """Cell ``(cx, cy, cz)`` of key ``c`` and the offsets of the point ``(x, y, z)`` in it past
+    the cell's lower faces (the ``fx, fy, fz`` of :func:`row_cells`; ``prm`` is the run's
+    ``Params``)."""
+    cx, rest = c % nx, c // nx
+    cy, cz = rest % ny, rest // ny
+    return (cx, cy, cz, x - prm.ox - cx * prm.cell, y - prm.oy - cy * prm.cell,
+            z - prm.oz - cz * prm.cell)
+
+
+@njit(cache=True, inline="always")
+def point_cell(x, y, z, nx, ny, nz, prm):
+    """:func:`key_cell` of any point, its cell clamped into the padded grid as by
+    :func:`cell_key`."""
+    c = cell_key(x, y, z, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx, ny, nz)
+    return key_cell(c, x, y, z, nx, ny, prm)
 
 
 @njit(cache=True)
@@ -114,21 +175,29 @@ def brute_force_pairs(points: np.ndarray, radius: float) -> set[tuple[int, int]]
     return set(zip(i.tolist(), j.tolist()))
 
 
+class _Frame(NamedTuple):
+    """The grid constants the cell helpers read from ``Params``."""
+    ox: float
+    oy: float
+    oz: float
+    cell: float
+    inv_cell: float
+
+
 @njit(cache=True)
-def _grid_pairs(pos, keys, start, nx, ny, radius2, out_i, out_j):
+def _grid_pairs(pos, keys, start, nx, ny, frame, radius2, out_i, out_j):
+    """Pairs ``i < j`` within the radius, walking the cell rows as the engine's loops do."""
     dim = pos.shape[0]
     n = 0
     dy0, dy1 = (-1, 2) if ny > 1 else (0, 1)
     for i in range(pos.shape[1]):
-        c = keys[i]
-        cx = c % nx
-        rest = c // nx
-        cy = rest % ny
-        cz = rest // ny
+        y = pos[1, i] if dim == 3 else 0.0
+        cx, cy, cz, fx, fy, fz = key_cell(keys[i], pos[0, i], y, pos[dim - 1, i], nx, ny,
+                                          frame)
         for dz in range(-1, 2):
             for dy in range(dy0, dy1):
-                row = (cx - 1) + nx * ((cy + dy) + ny * (cz + dz))
-                for j in range(start[row], start[row + 3]):
+                a, b = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, frame.cell, radius2)
+                for j in range(start[a], start[b]):
                     if j <= i:
                         continue
                     r2 = 0.0
@@ -157,6 +226,7 @@ def grid_pairs(points: np.ndarray, radius: float, lo, hi) -> set[tuple[int, int]
     spos, skeys = np.ascontiguousarray(pos[:, order]), keys[order]
     cap = n * 64 + 16
     oi, oj = np.empty(cap, np.int64), np.empty(cap, np.int64)
-    m = _grid_pairs(spos, skeys, start, grid.nx, grid.ny, radius * radius, oi, oj)
+    frame = _Frame(o[0], o[1], o[2], grid.cell, grid.inv_cell)
+    m = _grid_pairs(spos, skeys, start, grid.nx, grid.ny, frame, radius * radius, oi, oj)
     a, b = order[oi[:m]], order[oj[:m]]
     return set(zip(np.minimum(a, b).tolist(), np.maximum(a, b).tolist()))

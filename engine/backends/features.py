@@ -72,6 +72,7 @@ class Params(NamedTuple):
     ox: float                # grid origin
     oy: float
     oz: float
+    cell: float              # cell size 2h
     inv_cell: float
     cond_max: float          # mDBC condition-number limit
     rho_min: float           # exclusion range
@@ -101,7 +102,8 @@ def make_params(case: Case, grid: Grid) -> Params:
         mass=rho0 * case.dp ** dim, rho0=rho0, inv_rho0=1.0 / rho0, b_coef=b, c0=c0,
         alpha_c0=alpha * c0, alpha_c0_bound=alpha * case.physics.viscosity_boundary_factor * c0,
         diff_coef=2.0 * delta * h * c0, hydro_coef=rho0 / b, gx=gx, gy=gy, gz=gz,
-        ox=grid.origin[0], oy=grid.origin[1], oz=grid.origin[2], inv_cell=grid.inv_cell,
+        ox=grid.origin[0], oy=grid.origin[1], oz=grid.origin[2], cell=grid.cell,
+        inv_cell=grid.inv_cell,
         cond_max=case.physics.mdbc_condition_max,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],
         lo_x=lo[0], lo_y=lo[1], lo_z=lo[2], hi_x=hi[0], hi_y=hi[1], hi_z=hi[2])

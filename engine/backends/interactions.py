@@ -19,7 +19,7 @@ Array layout (structure of arrays): ``pos[d, i]`` (float64), ``vel[d, i]``, ``rh
 ``press[i]``; boundary particles occupy ``0..nb``, active fluid ``nb..nb+nfa``. Arrays holding
 fluid-only values (``acc``, ``pos_n``, ``vel_n``, ``vrate``, ``status``) are indexed from 0 for
 particle nb. Neighbours are found through the cell tables ``bstart``/``fstart`` (cells of 2h, a
-row of three x-adjacent cells is one contiguous range).
+row of up to three x-adjacent cells is one contiguous range, see ``neighbours.row_cells``).
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ from engine.forces import (artificial_viscosity, continuity_term, density_diffus
                            viscous_dt_rate)
 from engine.kernels import wendland_grad_factor, wendland_w
 from engine.mdbc import boundary_density, solve_ghost_system_2d, solve_ghost_system_3d
+from engine.neighbours import (cell_key, face_gap2, key_cell, point_cell, row_cells,
+                               row_span)
 
 # Status codes written by the corrector for each fluid particle.
 OK, RHO_OUT, LEFT_DOMAIN, NOT_FINITE = 0, 1, 2, 3
@@ -104,14 +106,13 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         ax = ay = az = 0.0
         dr = 0.0
         vr = 0.0
-        c = keys[i]
-        cx, rest = c % nx, c // nx
-        cy, cz = rest % ny, rest // ny
+        cx, cy, cz, fx, fy, fz = key_cell(keys[i], xi, yi, zi, nx, ny, prm)
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
-                row = (cx - 1) + nx * ((cy + dy) + ny * (cz + dz))
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.support2)
                 # Boundary neighbours: fixed walls, zero velocity, no density diffusion.
-                for j in range(bstart[row], bstart[row + 3]):
+                for j in range(bstart[lo], bstart[hi]):
                     rx, rz = xi - pos[0, j], zi - pos[DIM - 1, j]
                     ry = yi - pos[1, j] if DIM == 3 else 0.0
                     r2 = rx * rx + ry * ry + rz * rz
@@ -129,7 +130,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     ay += s * ry
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
-                for j in range(fstart[row], fstart[row + 3]):
+                for j in range(fstart[lo], fstart[hi]):
                     rx, rz = xi - pos[0, j], zi - pos[DIM - 1, j]
                     ry = yi - pos[1, j] if DIM == 3 else 0.0
                     r2 = rx * rx + ry * ry + rz * rz
@@ -168,13 +169,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         xb, zb = pos[0, b], pos[DIM - 1, b]
         yb = pos[1, b] if DIM == 3 else 0.0
         dr = 0.0
-        c = keys[b]
-        cx, rest = c % nx, c // nx
-        cy, cz = rest % ny, rest // ny
+        cx, cy, cz, fx, fy, fz = key_cell(keys[b], xb, yb, zb, nx, ny, prm)
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
-                row = (cx - 1) + nx * ((cy + dy) + ny * (cz + dz))
-                for j in range(fstart[row], fstart[row + 3]):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.support2)
+                for j in range(fstart[lo], fstart[hi]):
                     rx, rz = xb - pos[0, j], zb - pos[DIM - 1, j]
                     ry = yb - pos[1, j] if DIM == 3 else 0.0
                     r2 = rx * rx + ry * ry + rz * rz
@@ -194,9 +194,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         h, inv_h = prm.h, prm.inv_h
         gx, gz = ghost[0, b], ghost[DIM - 1, b]
         gy = ghost[1, b] if DIM == 3 else 0.0
-        cx = min(max(int((gx - prm.ox) * prm.inv_cell), 1), nx - 2)
-        cz = min(max(int((gz - prm.oz) * prm.inv_cell), 1), nz - 2)
-        cy = min(max(int((gy - prm.oy) * prm.inv_cell), 1), ny - 2) if DIM == 3 else 0
+        cx, cy, cz, fx, fy, fz = point_cell(gx, gy, gz, nx, ny, nz, prm)
         # Rows/columns 1.. of the scaled matrix are sum V (-h F) u_r u_c / h: symmetric, so
         # only the upper triangle is summed.
         a00 = a01 = a02 = a03 = a10 = a11 = a12 = a13 = 0.0
@@ -204,8 +202,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         b0 = b1 = b2 = b3 = 0.0
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
-                row = (cx - 1) + nx * ((cy + dy) + ny * (cz + dz))
-                for j in range(fstart[row], fstart[row + 3]):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.support2)
+                for j in range(fstart[lo], fstart[hi]):
                     ux, uz = pos[0, j] - gx, pos[DIM - 1, j] - gz
                     uy = pos[1, j] - gy if DIM == 3 else 0.0
                     r2 = ux * ux + uy * uy + uz * uz
@@ -306,15 +305,14 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
 
     def point_sums_at(px, py, pz, pos, rho, press, fstart, nx, ny, nz, prm):
         """Probes: ``(sum_j V_j W, sum_j p_j V_j W)`` over the fluid around a point."""
-        cx = min(max(int((px - prm.ox) * prm.inv_cell), 1), nx - 2)
-        cz = min(max(int((pz - prm.oz) * prm.inv_cell), 1), nz - 2)
-        cy = min(max(int((py - prm.oy) * prm.inv_cell), 1), ny - 2) if DIM == 3 else 0
+        cx, cy, cz, fx, fy, fz = point_cell(px, py, pz, nx, ny, nz, prm)
         sw = 0.0
         spw = 0.0
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
-                row = (cx - 1) + nx * ((cy + dy) + ny * (cz + dz))
-                for j in range(fstart[row], fstart[row + 3]):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.support2)
+                for j in range(fstart[lo], fstart[hi]):
                     ux, uz = pos[0, j] - px, pos[DIM - 1, j] - pz
                     uy = pos[1, j] - py if DIM == 3 else 0.0
                     r2 = ux * ux + uy * uy + uz * uz
@@ -325,17 +323,23 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                         spw += vw * press[j]
         return sw, spw
 
-    def build(fn, compiler):
-        return compiler(specialise(fn, physics, feat.variant))
+    namespace = dict(physics)
 
+    def build(fn, compiler=device):
+        """``fn`` compiled over the physics and the helpers built before it."""
+        namespace[fn.__name__] = compiled = compiler(specialise(fn, namespace, feat.variant))
+        return compiled
+
+    for helper in (face_gap2, row_span, row_cells, key_cell, cell_key, point_cell):
+        build(helper.py_func)
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
-        "pressure_at": build(pressure_at, device),
+        "pressure_at": build(pressure_at),
         "fluid_forces_at": build(fluid_forces_at, pair_device),
         "boundary_continuity_at": build(boundary_continuity_at, pair_device),
         "mdbc_ghost_density_at": build(mdbc_ghost_density_at, pair_device),
-        "predict_fluid_at": build(predict_fluid_at, device),
-        "predict_boundary_at": build(predict_boundary_at, device),
-        "correct_fluid_at": build(correct_fluid_at, device),
-        "correct_boundary_at": build(correct_boundary_at, device),
-        "point_sums_at": build(point_sums_at, device)}
+        "predict_fluid_at": build(predict_fluid_at),
+        "predict_boundary_at": build(predict_boundary_at),
+        "correct_fluid_at": build(correct_fluid_at),
+        "correct_boundary_at": build(correct_boundary_at),
+        "point_sums_at": build(point_sums_at)}
