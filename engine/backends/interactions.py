@@ -9,8 +9,9 @@ loops (:mod:`engine.backends.cpu_kernels`, a ``prange`` over particles) or
 thread per particle). The features are closure constants, so a DBC run has no mDBC code, a run
 without diffusion no diffusion term and a 2D run no y arithmetic, on either backend.
 
-The bodies call the physics by global name; :func:`specialise` gives each compiled copy a
-globals mapping with the backend's compiled physics and a name carrying the feature variant.
+The bodies call the physics and the cell-walk helpers of :mod:`engine.neighbours` by global
+name; :func:`specialise` gives each compiled copy a globals mapping with the backend's compiled
+versions of them and a name carrying the feature variant.
 Closure cells then hold only the feature constants, which keeps Numba's on-disk cache valid
 across processes (a compiled function in a closure cell would change the cache key each run),
 and each variant gets its own cache entry.
