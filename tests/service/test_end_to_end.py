@@ -9,6 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
+from tests.service.harness import wait_until
 from tests.service.helpers import probe_events, read_events, small_job, wait_status
 
 
@@ -120,13 +121,14 @@ def test_worker_killed_mid_run_resumes_elsewhere_without_lost_or_repeated_sample
     svc = redis_service
     first = svc.start_worker()
     with svc.client() as c:
-        job = _submit(c, small_job(t_end=0.6)).json()
+        # About 15 s of work on one thread: the kill lands well before the end.
+        job = _submit(c, small_job(t_end=3.0)).json()
         wait_status(c, job["id"], {"running"})
-        import time
-        # Let it run past a checkpoint (every 1 s of wall time here), then kill the worker.
-        events = read_events(c, job["id"], stop_after=40)
-        time.sleep(2.5)
+        # Kill the worker once it has written a checkpoint (every 1 s of wall time here).
+        checkpoint = svc.folder / "data" / "jobs" / job["id"] / "checkpoint" / "host.json"
+        wait_until(checkpoint.exists, 120, what="the first checkpoint")
         svc.kill_worker(first)
+        assert c.get(f"/jobs/{job['id']}").json()["status"] == "running"
         svc.start_worker()
         done = wait_status(c, job["id"], {"succeeded", "failed", "cancelled"}, timeout=300)
         assert done["status"] == "succeeded", done
