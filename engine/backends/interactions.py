@@ -79,6 +79,21 @@ def compiled_physics(device) -> dict:
     return {name: device(fn) for name, fn in PHYSICS.items()}
 
 
+# Bound in the bodies' globals by particle_functions, per dimension (see separation_in).
+separation = None
+
+
+def separation_in(dim: int):
+    """``separation(x, y, z, pos, j)``: the offset ``(x, y, z) - r_j`` of a point from particle
+    ``j`` and its squared length, with no y arithmetic in 2D (``dim`` is a compile-time
+    constant of the closure)."""
+    def separation(x, y, z, pos, j):
+        rx, rz = x - pos[0, j], z - pos[dim - 1, j]
+        ry = y - pos[1, j] if dim == 3 else 0.0
+        return rx, ry, rz, rx * rx + ry * ry + rz * rz
+    return separation
+
+
 def particle_functions(feat: Features, physics: dict, device, pair_device=None) -> dict:
     """The per-particle functions of ``feat`` over ``physics`` (from :func:`compiled_physics`),
     by name, compiled with ``device`` (``pair_device`` for the neighbour sums, e.g. with
@@ -114,9 +129,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                                    prm.support2)
                 # Boundary neighbours: fixed walls, zero velocity, no density diffusion.
                 for j in range(bstart[lo], bstart[hi]):
-                    rx, rz = xi - pos[0, j], zi - pos[DIM - 1, j]
-                    ry = yi - pos[1, j] if DIM == 3 else 0.0
-                    r2 = rx * rx + ry * ry + rz * rz
+                    rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
                     if r2 >= prm.support2:
                         continue
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
@@ -132,9 +145,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
                 for j in range(fstart[lo], fstart[hi]):
-                    rx, rz = xi - pos[0, j], zi - pos[DIM - 1, j]
-                    ry = yi - pos[1, j] if DIM == 3 else 0.0
-                    r2 = rx * rx + ry * ry + rz * rz
+                    rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
                     if r2 >= prm.support2:  # j == i passes: its every term is exactly 0
                         continue
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
@@ -176,9 +187,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
                                    prm.support2)
                 for j in range(fstart[lo], fstart[hi]):
-                    rx, rz = xb - pos[0, j], zb - pos[DIM - 1, j]
-                    ry = yb - pos[1, j] if DIM == 3 else 0.0
-                    r2 = rx * rx + ry * ry + rz * rz
+                    rx, ry, rz, r2 = separation(xb, yb, zb, pos, j)
                     if r2 >= prm.support2:
                         continue
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
@@ -314,9 +323,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
                                    prm.support2)
                 for j in range(fstart[lo], fstart[hi]):
-                    ux, uz = pos[0, j] - px, pos[DIM - 1, j] - pz
-                    uy = pos[1, j] - py if DIM == 3 else 0.0
-                    r2 = ux * ux + uy * uy + uz * uz
+                    r2 = separation(px, py, pz, pos, j)[3]
                     if r2 < prm.support2:
                         vw = prm.mass / rho[j] * wendland_w(math.sqrt(r2) * prm.inv_h,
                                                             prm.alpha_d)
@@ -333,6 +340,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
 
     for helper in (face_gap2, row_span, row_cells, key_cell, cell_key, point_cell):
         build(helper.py_func)
+    build(separation_in(DIM))
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),
