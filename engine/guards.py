@@ -73,6 +73,5 @@ class RunGuards:
         if growth > self.g.max_energy_growth:
             return (f"energy growth: kinetic + potential + elastic energy rose "
                     f"{100 * growth:.3g} % of its scale above its lowest value, with no energy "
-                    f"source (limit "
-                    f"{100 * self.g.max_energy_growth:g} %)")
+                    f"source (limit {100 * self.g.max_energy_growth:g} %)")
         return None

@@ -17,7 +17,6 @@ from engine.backends.interactions import (OK, KernelSet, compiled_physics,
                                           particle_functions, specialise)
 
 PHYSICS = compiled_physics(njit(cache=True))
-wendland_w = PHYSICS["wendland_w"]
 
 # Floating-point licences for the pair loops (7 % faster in 3D): contraction to FMA,
 # reassociation and fast reciprocals, but no assumption that values are finite, so a NaN still
@@ -29,7 +28,6 @@ FAST = {"contract", "arcp", "nsz", "reassoc", "afn"}
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = None
-
 
 
 @functools.lru_cache(maxsize=None)
@@ -90,15 +88,15 @@ def cpu_kernels(feat: Features) -> KernelSet:
                 correct_boundary_at(b, rho, drho, dt, rho_n, prm)
         return flagged
 
-    bodies = particle_functions(feat, PHYSICS, njit(cache=True, inline="always"),
-                           njit(cache=True, fastmath=FAST, inline="always"))
-    plain = njit(parallel=True, cache=True)
-    pairs = njit(parallel=True, cache=True, fastmath=FAST)
     def line_volume_fraction(px, py, zs, pos, rho, press, fstart, nx, ny, nz, prm, out):
         """Kernel-summed fluid volume ``sum_j V_j W`` at the points (px, py, zs[k])."""
         for k in range(zs.size):
             out[k] = point_sums_at(px, py, zs[k], pos, rho, press, fstart, nx, ny, nz, prm)[0]
 
+    bodies = particle_functions(feat, PHYSICS, njit(cache=True, inline="always"),
+                                njit(cache=True, fastmath=FAST, inline="always"))
+    plain = njit(parallel=True, cache=True)
+    pairs = njit(parallel=True, cache=True, fastmath=FAST)
     loops = {"pressures": (pressures, plain), "fluid_forces": (fluid_forces, pairs),
              "line_volume_fraction": (line_volume_fraction, njit(cache=True)),
              "dt_stats": (dt_stats, plain), "predictor": (predictor, plain),

@@ -161,9 +161,7 @@ class CudaBackend(Backend):
                              prm.inv_rho0)
 
     def pressures_now(self):
-        n = self.nb + self.nfa
-        self.kernels.pressures[self.gk.blocks(n), self.gk.THREADS](self.rho, self.press, n,
-                                                                    self.params)
+        self.refresh_pressures()
         return self.press.copy_to_host()
 
     # Probes run on the device; only their sums come back.
