@@ -40,6 +40,11 @@ def frame_name(index: int) -> str:
     return f"{index:06d}"
 
 
+def frame_file(folder: Path, index: int) -> Path:
+    """The file a run writes frame ``index`` to while it goes on (group ``frames/NNNNNN``)."""
+    return Path(folder) / "frames" / f"frame_{frame_name(index)}.h5"
+
+
 def write_frame_file(path: Path, index: int, time: float, step: int,
                      arrays: dict[str, np.ndarray]) -> None:
     tmp = path.with_suffix(".tmp")

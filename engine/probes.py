@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
@@ -19,6 +20,19 @@ from engine.case import KineticEnergyProbe, PressureProbe, WaterHeightProbe
 
 SHEPARD_MIN = 0.5
 HEIGHT_THRESHOLD = 0.5
+
+
+def write_probes_csv(f, records) -> None:
+    """``probes.csv`` into the text file ``f``: one row per sampling time, one column per probe
+    (``<name>_<units>``, empty where it had no value). ``records``: dicts with ``name``,
+    ``units``, ``time`` and ``value``."""
+    times = sorted({t for rec in records for t in rec["time"]})
+    lookup = [dict(zip(rec["time"], rec["value"])) for rec in records]
+    w = csv.writer(f)
+    w.writerow(["time_s"] + [f"{rec['name']}_{rec['units'].replace('/', '_per_')}"
+                             for rec in records])
+    for t in times:
+        w.writerow([repr(t)] + [repr(m[t]) if t in m else "" for m in lookup])
 
 
 def probe_units(probe, dim: int) -> str:

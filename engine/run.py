@@ -15,7 +15,6 @@ passed the checks.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -34,9 +33,9 @@ from engine.case import Case, case_from_dict
 from engine.eos import tait_b
 from engine.geometry import BOUNDARY, FLUID, build_particles
 from engine.guards import RunGuards
-from engine.io_hdf5 import assemble_result, write_frame_file
+from engine.io_hdf5 import assemble_result, frame_file, write_frame_file
 from engine.io_vtk import write_pvd, write_vtp
-from engine.probes import ProbeSampler
+from engine.probes import ProbeSampler, write_probes_csv
 
 REASONS = {RHO_OUT: "density", LEFT_DOMAIN: "domain"}
 
@@ -182,7 +181,7 @@ class Simulation:
         if arrays is None:
             return False
         k = self.frame_index
-        write_frame_file(self.out / "frames" / f"frame_{k:06d}.h5", k, self.t, self.step, arrays)
+        write_frame_file(frame_file(self.out, k), k, self.t, self.step, arrays)
         if self.case.output.vtk:
             self._write_vtk(k, arrays)
         self.frame_index += 1
@@ -469,8 +468,7 @@ class Simulation:
                 "axes": "x,z" if self.case.dimension == 2 else "x,y,z",
                 "b_coef": tait_b(self.case.c0, self.case.fluid.rho0), "c0": self.case.c0,
                 "h": self.case.h, "dp": self.case.dp}
-        frames = sorted((self.out / "frames").glob("frame_*.h5"))
-        frames = [f for f in frames if int(f.stem.split("_")[1]) < self.frame_index]
+        frames = [frame_file(self.out, k) for k in range(self.frame_index)]
         ex = self.excluded
         dim = self.case.dimension
         excluded = {"id": np.array([e[0] for e in ex], np.int64),
@@ -489,15 +487,7 @@ class Simulation:
                         boundary)
 
     def _write_probes_csv(self):
-        """One row per sampling time, one column per probe (empty where it had no value)."""
-        records = self._probe_records()
-        times = sorted({t for rec in records for t in rec["time"]})
-        lookup = [dict(zip(rec["time"], rec["value"])) for rec in records]
         tmp = self.out / "probes.csv.tmp"
         with open(tmp, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["time_s"] + [f"{rec['name']}_{rec['units'].replace('/', '_per_')}"
-                                     for rec in records])
-            for t in times:
-                w.writerow([repr(t)] + [repr(m[t]) if t in m else "" for m in lookup])
+            write_probes_csv(f, self._probe_records())
         os.replace(tmp, self.out / "probes.csv")

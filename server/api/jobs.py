@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import re
@@ -16,7 +15,8 @@ from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import FileResponse
 from sse_starlette.sse import EventSourceResponse
 
-from engine.io_hdf5 import read_probes
+from engine.io_hdf5 import frame_file, frame_name, read_probes
+from engine.probes import write_probes_csv
 from server import files
 from server.db import TERMINAL
 from server.deps import ServicesDep, UserDep
@@ -135,14 +135,8 @@ def job_probes(job_id: str, services: ServicesDep, user: UserDep,
     series = _probe_series(services, job)
     if format == "json":
         return series
-    names = list(series)
-    times = sorted({t for s in series.values() for t in s["time"]})
-    lookup = [dict(zip(series[n]["time"], series[n]["value"])) for n in names]
     buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["time_s"] + [f"{n}_{series[n]['units'].replace('/', '_per_')}" for n in names])
-    for t in times:
-        w.writerow([repr(t)] + [repr(m[t]) if t in m else "" for m in lookup])
+    write_probes_csv(buf, [{"name": name, **s} for name, s in series.items()])
     return Response(buf.getvalue(), media_type="text/csv", headers={
         "Content-Disposition": f'attachment; filename="{job.id}-probes.csv"'})
 
@@ -172,21 +166,16 @@ def job_file(job_id: str, name: str, services: ServicesDep, user: UserDep):
                         filename=f"{job.name or 'job'}-{job.id[:8]}-{name}")
 
 
-def _frame_sources(folder: Path):
-    """(index, time, file, group) of every frame written, in order."""
-    out = []
-    for p in sorted((folder / "frames").glob("frame_*.h5")):
-        with h5py.File(p, "r") as f:
-            for name, g in f["frames"].items():
-                out.append((int(name), float(g.attrs["time"]), p, f"frames/{name}"))
-    return out
-
-
 @router.get("/jobs/{job_id}/frames", responses=ERRORS)
 def job_frames(job_id: str, services: ServicesDep, user: UserDep):
     """Frames written so far: ``[{index, time}]``."""
     job = services.jobs.get(user, job_id)
-    return [{"index": i, "time": t} for i, t, _, _ in _frame_sources(_folder(services, job))]
+    out = []
+    for p in sorted((_folder(services, job) / "frames").glob("frame_*.h5")):
+        with h5py.File(p, "r") as f:
+            out += [{"index": int(name), "time": float(g.attrs["time"])}
+                    for name, g in f["frames"].items()]
+    return out
 
 
 @router.get("/jobs/{job_id}/frames/{index}", responses=ERRORS)
@@ -196,12 +185,12 @@ def job_frame(job_id: str, index: int, services: ServicesDep, user: UserDep,
     """One frame's particles for plotting: positions (x, z, and y in 3D), kind and a field,
     thinned evenly to at most ``max_points``."""
     job = services.jobs.get(user, job_id)
-    match = [s for s in _frame_sources(_folder(services, job)) if s[0] == index]
-    if not match:
+    path = frame_file(_folder(services, job), index)
+    if not path.exists():
         raise ApiError(404, f"no frame {index}")
-    _, t, path, group = match[0]
     with h5py.File(path, "r") as f:
-        g = f[group]
+        g = f[f"frames/{frame_name(index)}"]
+        t = float(g.attrs["time"])
         pos, kind = g["position"][...], g["kind"][...]
         if field == "speed":
             values = np.linalg.norm(g["velocity"][...], axis=1) if "velocity" in g else None
