@@ -14,12 +14,9 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from server.api import catalog, health, jobs
-from server.broker import Broker
-from server.db import Database
-from server.deps import Services
-from server.jobs import ApiError, JobService
+from server.services import Services, build_services
+from server.jobs import ApiError
 from server.settings import Settings, get_settings
-from server.streams import make_stream
 
 log = logging.getLogger("sph.server")
 MAX_JSON_DEPTH = 64
@@ -101,13 +98,6 @@ def _reaper(services: Services, stop: threading.Event):
             services.jobs.reap()
         except Exception:  # the reaper must survive a database or broker outage
             log.exception("reaper pass failed")
-
-
-def build_services(settings: Settings) -> Services:
-    db = Database(settings.db_url)
-    stream = make_stream(settings, db)
-    broker = Broker(settings)
-    return Services(settings, db, stream, broker, JobService(settings, db, stream, broker))
 
 
 def create_app(settings: Settings | None = None, reaper: bool = True) -> FastAPI:

@@ -2,23 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, Header, Request
 
 from server.auth import user_for_token
-from server.db import Database, User
-from server.jobs import ApiError, JobService
-
-
-@dataclass
-class Services:
-    settings: object
-    db: Database
-    stream: object
-    broker: object
-    jobs: JobService
+from server.db import User
+from server.jobs import ApiError
+from server.services import Services
 
 
 def get_services(request: Request) -> Services:

@@ -8,7 +8,6 @@ queued+running jobs against their cap.
 from __future__ import annotations
 
 import datetime as dt
-import json
 import logging
 import shutil
 
@@ -16,12 +15,13 @@ from sqlalchemy import func, select, update
 
 from engine.case import CaseError, apply_overrides, case_from_dict
 from engine.geometry import count_particles
-from engine.presets import preset_dict, preset_names
+from engine.presets import preset_dict
 from server.db import (CANCELLED, QUEUED, RUNNING, TERMINAL, Database, Job, User,
                        WorkerRecord, now)
 from server.schemas import JobCreate
 
 log = logging.getLogger("sph.server")
+WORKER_SEEN_S = 30     # a worker that reported within this many seconds counts as live
 
 
 class ApiError(Exception):
@@ -38,10 +38,13 @@ def case_errors(exc: CaseError, prefix: str = "case") -> list[dict]:
 def resolve_case(body: JobCreate) -> tuple[dict, str | None]:
     """The case mapping a submission describes, and its preset name if any."""
     if body.preset is not None:
-        if body.preset not in preset_names():
+        try:
+            preset = preset_dict(body.preset)
+        except KeyError:
             raise ApiError(422, [{"field": "preset", "message":
-                                  f"unknown preset {body.preset!r}; see GET /api/v1/presets"}])
-        return apply_overrides(preset_dict(body.preset), body.overrides), body.preset
+                                  f"unknown preset {body.preset!r}; see GET /api/v1/presets"}]
+                           ) from None
+        return apply_overrides(preset, body.overrides), body.preset
     return body.case, None
 
 
@@ -62,11 +65,14 @@ class JobService:
         self.settings, self.db, self.stream, self.broker = settings, db, stream, broker
 
     # Submission -----------------------------------------------------------------------------
-    def gpu_worker_seen(self) -> bool:
-        cutoff = now() - dt.timedelta(seconds=30)
+    def live_workers(self) -> list[WorkerRecord]:
+        """Workers that reported in the last ``WORKER_SEEN_S`` seconds."""
+        cutoff = now() - dt.timedelta(seconds=WORKER_SEEN_S)
         with self.db.session() as s:
-            rows = s.scalars(select(WorkerRecord).where(WorkerRecord.last_seen >= cutoff)).all()
-        return any(self.settings.gpu_queue in r.queues.split(",") for r in rows)
+            return s.scalars(select(WorkerRecord).where(WorkerRecord.last_seen >= cutoff)).all()
+
+    def gpu_worker_seen(self) -> bool:
+        return any(self.settings.gpu_queue in r.queues.split(",") for r in self.live_workers())
 
     def queue_for(self, backend: str) -> str:
         if backend == "cuda" or (backend == "auto" and self.gpu_worker_seen()):
@@ -150,7 +156,9 @@ class JobService:
         with self.db.session() as s:
             stale = s.scalars(select(Job).where(Job.status == RUNNING,
                                                 Job.lease_until < t)).all()
-            waiting = s.scalars(select(Job).where(Job.status == QUEUED)).all()
+            cutoff = t - dt.timedelta(seconds=self.settings.requeue_after_s)
+            waiting = s.scalars(select(Job).where(Job.status == QUEUED,
+                                                  Job.enqueued_at < cutoff)).all()
         for job in stale:
             with self.db.session() as s, s.begin():
                 res = s.execute(update(Job).where(Job.id == job.id, Job.status == RUNNING,
@@ -162,9 +170,8 @@ class JobService:
                 self.stream.append(job.id, "status", {"status": QUEUED, "message": msg})
                 self.broker.send(job.id, job.queue)
                 actions.append(f"requeued {job.id}")
-        cutoff = t - dt.timedelta(seconds=self.settings.requeue_after_s)
         for job in waiting:
-            if job.enqueued_at and job.enqueued_at < cutoff and self.broker.message_lost(job.id):
+            if self.broker.message_lost(job.id):
                 log.warning("job %s: broker lost its message; sent again", job.id)
                 with self.db.session() as s, s.begin():
                     s.execute(update(Job).where(Job.id == job.id).values(enqueued_at=now()))
@@ -185,7 +192,3 @@ def job_public(job: Job, base: str = "/api/v1") -> dict:
             "attempts": job.attempts,
             "links": {"self": me, "events": f"{me}/events", "files": f"{me}/files",
                       "probes": f"{me}/probes", "cancel": f"{me}/cancel"}}
-
-
-def dumps(obj) -> str:
-    return json.dumps(obj, default=str)

@@ -20,16 +20,17 @@ router = APIRouter(tags=["catalog"])
 @router.get("/presets")
 def list_presets():
     """The shipped cases: name and description."""
-    return [{"name": n, "description": preset_dict(n).get("description", "").strip(),
-             "dimension": preset_dict(n)["dimension"]} for n in preset_names()]
+    return [{"name": n, "description": d.get("description", "").strip(),
+             "dimension": d["dimension"]} for n in preset_names() for d in [preset_dict(n)]]
 
 
 @router.get("/presets/{name}", responses={404: {"model": ErrorResponse}})
 def get_preset(name: str):
     """A preset's case, as JSON in the engine's schema."""
-    if name not in preset_names():
-        raise ApiError(404, f"no preset {name!r}")
-    return preset_dict(name)
+    try:
+        return preset_dict(name)
+    except KeyError:
+        raise ApiError(404, f"no preset {name!r}") from None
 
 
 @router.get("/references")

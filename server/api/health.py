@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import datetime as dt
-
 from fastapi import APIRouter, Response
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from prometheus_client.core import GaugeMetricFamily, SummaryMetricFamily
 from sqlalchemy import func, select
 
-from server.db import STATES, Job, WorkerRecord, now
+from server.db import STATES, Job
 from server.deps import ServicesDep
 
 router = APIRouter(tags=["health"])
@@ -25,16 +23,13 @@ def _check(fn) -> dict:
 
 @router.get("/healthz")
 def healthz(services: ServicesDep, response: Response):
-    """API, database, broker, event stream, and the workers seen in the last 30 s."""
+    """API, database, broker, event stream, and the workers seen lately (``WORKER_SEEN_S``)."""
     checks = {"api": {"ok": True}, "database": _check(services.db.ping),
               "broker": _check(services.broker.ping), "stream": _check(services.stream.ping)}
     workers = []
     if checks["database"]["ok"]:
-        cutoff = now() - dt.timedelta(seconds=30)
-        with services.db.session() as s:
-            rows = s.scalars(select(WorkerRecord).where(WorkerRecord.last_seen >= cutoff)).all()
         workers = [{"name": w.name, "queues": w.queues.split(","), "device": w.device,
-                    "last_seen": w.last_seen} for w in rows]
+                    "last_seen": w.last_seen} for w in services.jobs.live_workers()]
     checks["workers"] = {"ok": bool(workers), "seen": workers}
     ok = all(c["ok"] for k, c in checks.items() if k != "workers")
     response.status_code = 200 if ok else 503
