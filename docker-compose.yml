@@ -11,6 +11,23 @@ x-sph-env: &sph-env
   SPH_MAX_PARTICLES: ${SPH_MAX_PARTICLES:-20000000}
   SPH_MAX_ACTIVE_JOBS_PER_USER: ${SPH_MAX_ACTIVE_JOBS_PER_USER:-4}
 
+x-worker: &worker
+  build:
+    context: .
+    dockerfile: docker/Dockerfile
+    target: worker
+  environment:
+    <<: *sph-env
+  volumes:
+    - jobs-data:/data
+    - kernel-cache:/cache
+  depends_on:
+    redis:
+      condition: service_healthy
+    postgres:
+      condition: service_healthy
+  restart: unless-stopped
+
 services:
   redis:
     image: redis:7-alpine
@@ -58,17 +75,11 @@ services:
     restart: unless-stopped
 
   worker-gpu:
-    build:
-      context: .
-      dockerfile: docker/Dockerfile
-      target: worker
+    <<: *worker
     environment:
       <<: *sph-env
       # Each replica reserves one GPU and sees it as device 0.
       CUDA_VISIBLE_DEVICES: "0"
-    volumes:
-      - jobs-data:/data
-      - kernel-cache:/cache
     command: ["celery", "-A", "worker.app", "worker", "-Q", "gpu", "--pool", "solo",
               "-n", "gpu@%h", "--without-gossip", "--without-mingle"]
     deploy:
@@ -78,31 +89,11 @@ services:
             - driver: nvidia
               count: 1
               capabilities: [gpu]
-    depends_on:
-      redis:
-        condition: service_healthy
-      postgres:
-        condition: service_healthy
-    restart: unless-stopped
 
   worker-cpu:
-    build:
-      context: .
-      dockerfile: docker/Dockerfile
-      target: worker
-    environment:
-      <<: *sph-env
-    volumes:
-      - jobs-data:/data
-      - kernel-cache:/cache
+    <<: *worker
     command: ["celery", "-A", "worker.app", "worker", "-Q", "cpu", "--pool", "solo",
               "-n", "cpu@%h", "--without-gossip", "--without-mingle"]
-    depends_on:
-      redis:
-        condition: service_healthy
-      postgres:
-        condition: service_healthy
-    restart: unless-stopped
 
 volumes:
   redis-data:
