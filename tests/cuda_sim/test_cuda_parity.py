@@ -23,7 +23,7 @@ from engine.case import apply_overrides, case_from_dict
 from engine.geometry import build_particles
 from engine.neighbours import compute_keys, counting_sort
 from engine.run import Callbacks, Simulation, make_backend
-from tests.engine.cases import tank_2d
+from tests.engine.cases import tamper_at, tank_2d
 
 STEPS = 3
 
@@ -48,11 +48,12 @@ def _case(name):
         "precision": precision, "density_diffusion": {"scheme": diffusion}}}))
 
 
+def _backend(case, name):
+    return make_backend(name, case, build_particles(case), Features.from_case(case))
+
+
 def _pair(case):
-    particles = build_particles(case)
-    features = Features.from_case(case)
-    return (make_backend("cpu", case, particles, features),
-            make_backend("cuda", case, particles, features))
+    return _backend(case, "cpu"), _backend(case, "cuda")
 
 
 def _by_id(b):
@@ -126,22 +127,13 @@ def test_a_run_on_the_cuda_backend_matches_the_cpu_run(tmp_path):
         assert set(fg["frames"]) == set(fc["frames"])
 
 
-def _nan_at_step(step):
-    box = {}
-
-    def hook():
-        b = box["sim"].backend
-        if box["sim"].step == step:
-            v = b.vel.copy_to_host()
-            v[0, b.nb + 2] = np.nan
-            b.vel.copy_to_device(v)
-        return False
-    return box, hook
-
-
 def test_guards_work_on_the_gpu(tmp_path):
     case = _case("2d-dbc-fourtakas-float64")
-    box, hook = _nan_at_step(2)
+    def nan_velocity(b):
+        v = b.vel.copy_to_host()
+        v[0, b.nb + 2] = np.nan
+        b.vel.copy_to_device(v)
+    box, hook = tamper_at(2, nan_velocity)
     sim = Simulation(case, tmp_path, "cuda", callbacks=Callbacks(should_stop=hook))
     box["sim"] = sim
     report = sim.run(max_steps=6)
@@ -150,10 +142,10 @@ def test_guards_work_on_the_gpu(tmp_path):
 
 
 def test_a_dbc_gpu_backend_has_no_mdbc_kernel_or_array():
-    cpu, gpu = _pair(_case("2d-dbc-fourtakas-float64"))
+    gpu = _backend(_case("2d-dbc-fourtakas-float64"), "cuda")
     assert "mdbc_ghost_density" not in gpu.kernels.names and gpu.ghost is None
     assert gpu.rho_wall is None
-    _, gpu = _pair(_case("2d-mdbc-fourtakas-float64"))
+    gpu = _backend(_case("2d-mdbc-fourtakas-float64"), "cuda")
     assert "boundary_continuity" not in gpu.kernels.names
 
 

@@ -42,3 +42,16 @@ def free_block(dim=2, dp=0.02, size=0.2, c0=10.0, **physics) -> Case:
 
 def preset(name: str, **overrides) -> Case:
     return case_from_dict(apply_overrides(copy.deepcopy(preset_dict(name)), overrides))
+
+
+def tamper_at(step, change):
+    """A ``should_stop`` hook that calls ``change(backend)`` once, before ``step``; put the
+    simulation in ``box["sim"]`` before running it."""
+    box = {}
+
+    def hook():
+        sim = box["sim"]
+        if sim.step == step:
+            change(sim.backend)
+        return False
+    return box, hook

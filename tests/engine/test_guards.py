@@ -10,28 +10,16 @@ import numpy as np
 import vtk
 from vtk.util.numpy_support import vtk_to_numpy
 
-from engine.case import apply_overrides
+from engine.case import apply_overrides, case_from_dict
 from engine.run import Callbacks, Simulation
-from tests.engine.cases import tank_2d
+from tests.engine.cases import tamper_at, tank_2d
 
 WHEN = re.compile(r"at t = [0-9.e+-]+ s, step \d+$")
 WHERE = re.compile(r"at \([-0-9.e+]+, [-0-9.e+]+\) m")
 
 
-def _tamper_at(step, change):
-    """A ``should_stop`` hook that changes the backend's state once, before ``step``."""
-    box = {}
-
-    def hook():
-        sim = box["sim"]
-        if sim.step == step:
-            change(sim.backend)
-        return False
-    return box, hook
-
-
 def _run(tmp_path, case, step=None, change=None):
-    box, hook = _tamper_at(step, change) if change else ({}, None)
+    box, hook = tamper_at(step, change) if change else ({}, None)
     sim = Simulation(case, tmp_path, callbacks=Callbacks(should_stop=hook))
     box["sim"] = sim
     return sim.run()
@@ -63,12 +51,7 @@ def _case(**guards):
     case = tank_2d(dp=0.02, depth=0.3, end=0.2)
     data = case.model_dump()
     data["time"]["output_interval"] = 0.002       # frames right up to the failure
-    return apply_overrides(data, {"guards": guards}) if guards else data
-
-
-def _load(data):
-    from engine.case import case_from_dict
-    return case_from_dict(data)
+    return case_from_dict(apply_overrides(data, {"guards": guards}) if guards else data)
 
 
 def _set_nan(b):
@@ -76,7 +59,7 @@ def _set_nan(b):
 
 
 def test_an_injected_nan_stops_the_run_and_nothing_non_finite_is_written(tmp_path):
-    report = _run(tmp_path, _load(_case()), 30, _set_nan)
+    report = _run(tmp_path, _case(), 30, _set_nan)
     assert report.verdict == "diverged"
     # The NaN velocity spreads to position and density within its step; all are named.
     assert report.message.startswith("diverged: non-finite value: position, velocity")
@@ -87,7 +70,7 @@ def test_an_injected_nan_stops_the_run_and_nothing_non_finite_is_written(tmp_pat
 
 def test_a_time_step_under_its_floor_stops_the_run(tmp_path):
     # The CFL step is about 0.2 h/c0 here, so a floor of 0.5 h/c0 is crossed at once.
-    report = _run(tmp_path, _load(_case(dt_floor_factor=0.5)))
+    report = _run(tmp_path, _case(dt_floor_factor=0.5))
     assert report.verdict == "diverged" and report.steps == 0
     assert "fell below its floor" in report.message and WHERE.search(report.message)
     _all_finite_outputs(tmp_path)
@@ -98,7 +81,7 @@ def _out_of_domain(b):
 
 
 def test_particles_leaving_the_domain_too_fast_stop_the_run(tmp_path):
-    report = _run(tmp_path, _load(_case()), 10, _out_of_domain)
+    report = _run(tmp_path, _case(), 10, _out_of_domain)
     assert report.verdict == "diverged"
     assert report.message.startswith("diverged: exit rate:") and WHERE.search(report.message)
     assert report.excluded_by_reason["domain"] == report.n_excluded > 0
@@ -110,7 +93,7 @@ def _a_few_out(b):
 
 
 def test_a_single_exclusion_is_counted_and_warned_not_fatal(tmp_path):
-    report = _run(tmp_path, _load(_case()), 10, _a_few_out)
+    report = _run(tmp_path, _case(), 10, _a_few_out)
     assert report.verdict == "completed" and report.n_excluded == 1
     assert report.warnings and "1 fluid particles excluded (1 for domain)" in report.warnings[0]
     with h5py.File(tmp_path / "result.h5") as f:
@@ -122,7 +105,7 @@ def _compress(b):
 
 
 def test_too_many_density_exclusions_stop_the_run(tmp_path):
-    report = _run(tmp_path, _load(_case()), 10, _compress)
+    report = _run(tmp_path, _case(), 10, _compress)
     assert report.verdict == "diverged"
     assert report.message.startswith("diverged: excluded fraction:")
     assert "more than 5 %" in report.message and WHEN.search(report.message)
@@ -136,12 +119,12 @@ def _kick(b):
 
 def test_energy_growing_without_a_source_stops_the_run(tmp_path):
     # Random 3 m/s kicks add kinetic energy comparable to the scale M (g H + c0^2/200).
-    report = _run(tmp_path, _load(_case()), 15, _kick)
+    report = _run(tmp_path, _case(), 15, _kick)
     assert report.verdict == "diverged"
     assert report.message.startswith("diverged: energy growth:") and WHERE.search(report.message)
     _all_finite_outputs(tmp_path)
 
 
 def test_an_untouched_run_trips_no_guard(tmp_path):
-    report = _run(tmp_path, _load(_case()))
+    report = _run(tmp_path, _case())
     assert report.verdict == "completed" and report.n_excluded == 0 and not report.warnings

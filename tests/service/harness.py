@@ -146,5 +146,4 @@ def make_service(folder: Path, redis_url: str | None, database_url: str | None =
     from server.db import Database
     db = Database(database_url)
     svc.token = create_token(db, "alice")
-    svc.other_token = create_token(db, "bob")
     return svc
