@@ -479,6 +479,8 @@ function showJob(id) {
           const d = state.data[data.probe] || (ensurePlot(data.probe, ""), state.data[data.probe]);
           if (data.index === d[0].length) { d[0].push(data.t); d[1].push(data.value); }
           if (!state.dirty) { state.dirty = true; requestAnimationFrame(flush); }
+        } else if (TERMINAL.has(state.job?.status)) {
+          // a finished job's replayed history: its final state is already shown
         } else if (kind === "status") {
           refreshJob();
         } else if (kind === "progress" && state.job) {
