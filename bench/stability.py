@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from engine.case import apply_overrides, case_from_dict, load_case  # noqa: E402
 from engine.geometry import FLUID  # noqa: E402
+from engine.io_hdf5 import read_probes  # noqa: E402
 from engine.run import Simulation  # noqa: E402
 
 CASES = ROOT / "bench" / "stability"
@@ -68,8 +69,8 @@ def frame_extremes(result: Path, rho0: float) -> tuple[float, float]:
 
 
 def wall_noise(result: Path) -> float:
-    with h5py.File(result) as f:
-        t, p = f["probes/wall/time"][...], f["probes/wall/value"][...]
+    wall = read_probes(result)["wall"]
+    t, p = wall["time"], wall["value"]
     last = t >= t[-1] - 1.0 if len(t) else t
     return float(np.std(p[last])) if np.count_nonzero(last) > 1 else float("nan")
 
