@@ -2,44 +2,38 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import threading
 
 from celery.signals import worker_ready, worker_shutdown
 
-from server.broker import Broker
-from server.db import Database, WorkerRecord, now
+from server.db import WorkerRecord, now
+from server.services import build_services
 from server.settings import get_settings
-from server.streams import make_stream
 from worker.app import TASK_NAME, celery_app
 from worker.runner import JobRunner, worker_name
 
 log = logging.getLogger("sph.worker")
-_state: dict = {}
 
 
+@functools.lru_cache(maxsize=1)
 def _services():
-    if not _state:
-        settings = get_settings()
-        db = Database(settings.db_url)
-        _state.update(settings=settings, db=db, stream=make_stream(settings, db),
-                      broker=Broker(settings, celery_app))
-    return _state
+    return build_services(get_settings(), celery_app)
 
 
 @celery_app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True)
 def run_job(self, job_id: str):
     s = _services()
-    runner = JobRunner(job_id, s["settings"], s["db"], s["stream"],
-                       on_claimed=s["broker"].clear)
+    runner = JobRunner(job_id, s.settings, s.db, s.stream, on_claimed=s.broker.clear)
     return runner.run()
 
 
 def _heartbeat(stop: threading.Event, queues: str, device: str):
     s = _services()
     while True:
-        with s["db"].session() as session, session.begin():
+        with s.db.session() as session, session.begin():
             session.merge(WorkerRecord(name=worker_name(), queues=queues, device=device,
                                        last_seen=now()))
         if stop.wait(5.0):
