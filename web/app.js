@@ -83,7 +83,11 @@ async function followEvents(jobId, onEvent, signal) {
 async function download(path, filename) {
   const r = await fetch(API + path, { headers: authHeaders() });
   if (!r.ok) throw new ApiError(r.status, (await r.json().catch(() => ({}))).detail);
-  const url = URL.createObjectURL(await r.blob());
+  saveBlob(await r.blob(), filename);
+}
+
+function saveBlob(blob, filename) {
+  const url = URL.createObjectURL(blob);
   const a = el("a", { href: url, download: filename });
   document.body.append(a); a.click(); a.remove();
   setTimeout(() => URL.revokeObjectURL(url), 10000);
@@ -276,9 +280,7 @@ $("#upload").addEventListener("change", async ev => {
 });
 $("#download-case").addEventListener("click", () => {
   const ext = editor.format === "json" ? "json" : "yaml";
-  const url = URL.createObjectURL(new Blob([caseText(editor.caseObj)], { type: "text/plain" }));
-  const a = el("a", { href: url, download: `${editor.caseObj.name || "case"}.${ext}` });
-  document.body.append(a); a.click(); a.remove(); URL.revokeObjectURL(url);
+  saveBlob(new Blob([caseText(editor.caseObj)], { type: "text/plain" }), `${editor.caseObj.name || "case"}.${ext}`);
 });
 $("#case-form").addEventListener("submit", async ev => {
   ev.preventDefault();
@@ -333,9 +335,7 @@ function drawPreview(c) {
   $("#preview-note").textContent = dim === 3 ? "side view (x, z)" : "x, z";
   const xs = pts.map(p => p[0]), zs = pts.map(p => p[1]);
   const [xmin, xmax, zmin, zmax] = [Math.min(...xs), Math.max(...xs), Math.min(...zs), Math.max(...zs)];
-  const pad = 18, sx = (W - 2 * pad) / (xmax - xmin || 1), sz = (H - 2 * pad) / (zmax - zmin || 1), s = Math.min(sx, sz);
-  const ox = pad + ((W - 2 * pad) - s * (xmax - xmin)) / 2, oz = H - pad - ((H - 2 * pad) - s * (zmax - zmin)) / 2;
-  const X = x => ox + (x - xmin) * s, Z = z => oz - (z - zmin) * s;
+  const { X, Z, s } = fitView(W, H, [xmin, xmax, zmin, zmax], 18);
   const colors = { fluid: "rgba(47,129,247,.55)", solid: "#8c959f" };
   for (const [kind, poly] of polys) {
     ctx.beginPath();
@@ -363,6 +363,12 @@ function fitCanvas(canvas) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
   return ctx;
+}
+/* Map model (x, z) in [xmin, xmax] x [zmin, zmax] onto a W x H canvas, centred, equal scales. */
+function fitView(W, H, [xmin, xmax, zmin, zmax], pad) {
+  const s = Math.min((W - 2 * pad) / (xmax - xmin || 1), (H - 2 * pad) / (zmax - zmin || 1));
+  const ox = pad + ((W - 2 * pad) - s * (xmax - xmin)) / 2, oz = H - pad - ((H - 2 * pad) - s * (zmax - zmin)) / 2;
+  return { X: x => ox + (x - xmin) * s, Z: z => oz - (z - zmin) * s, s };
 }
 window.addEventListener("resize", () => { if (!$("#view-submit").hidden) drawPreview(editor.caseObj); });
 
@@ -558,12 +564,11 @@ function drawSnapshot(frame) {
     if (frame.kind[i] === 1) { vmin = Math.min(vmin, frame.value[i]); vmax = Math.max(vmax, frame.value[i]); }
   }
   if (!Number.isFinite(vmin)) { vmin = 0; vmax = 1; }
-  const pad = 10, s = Math.min((W - 2 * pad) / (xmax - xmin || 1), (H - 2 * pad) / (zmax - zmin || 1));
-  const ox = pad + ((W - 2 * pad) - s * (xmax - xmin)) / 2, oz = H - pad - ((H - 2 * pad) - s * (zmax - zmin)) / 2;
+  const { X, Z, s } = fitView(W, H, [xmin, xmax, zmin, zmax], 10);
   const r = Math.max(1.2, Math.min(4, s * (frame.dp || (xmax - xmin) / Math.sqrt(n)) * 0.5));
   for (let i = 0; i < n; i++) {
     ctx.fillStyle = frame.kind[i] === 1 ? viridis((frame.value[i] - vmin) / (vmax - vmin || 1)) : "#b1bac4";
-    ctx.fillRect(ox + (frame.x[i] - xmin) * s - r, oz - (frame.z[i] - zmin) * s - r, 2 * r, 2 * r);
+    ctx.fillRect(X(frame.x[i]) - r, Z(frame.z[i]) - r, 2 * r, 2 * r);
   }
   const unit = { pressure: "Pa", density: "kg/m³", speed: "m/s" }[frame.field];
   $("#cb-min").textContent = `${fmt(vmin, 3)} ${unit}`; $("#cb-max").textContent = `${fmt(vmax, 3)} ${unit}`;
