@@ -11,12 +11,12 @@ from engine.geometry import BOUNDARY, FLUID
 from engine.presets import preset_dict
 from engine.run import Simulation
 from engine.still_water import still_water_metrics
+from tests.engine.cases import preset
 
 
 def _wedge(dp, boundary, end):
-    return case_from_dict(apply_overrides(preset_dict("still_water_wedge"), {
-        "resolution": {"dp": dp}, "physics": {"boundary": boundary},
-        "time": {"end": end, "output_interval": end}, "output": {"vtk": False}}))
+    return preset("still_water_wedge", resolution={"dp": dp}, physics={"boundary": boundary},
+                  time={"end": end, "output_interval": end}, output={"vtk": False})
 
 
 def _both_methods(folder, dp, end):
@@ -76,9 +76,9 @@ def test_no_fluid_leaks_through_the_walls_or_the_obstacle_of_spheric_test2(tmp_p
     # dp = 0.04 m, h/dp = 2, mDBC, 0.3 s (the column has hit the obstacle): about 2.5 min on
     # one thread. Walls have ceil(2h/dp) = 4 layers and boundary densities never fall below
     # rho0, so no wall attracts fluid (docs/validation.md, "Leaks").
-    case = case_from_dict(apply_overrides(preset_dict("spheric_test2_dam_break_3d"), {
-        "resolution": {"dp": 0.04, "h_over_dp": 2.0}, "physics": {"boundary": "mdbc"},
-        "time": {"end": 0.3, "output_interval": 0.1}, "output": {"vtk": False}}))
+    case = preset("spheric_test2_dam_break_3d", resolution={"dp": 0.04, "h_over_dp": 2.0},
+                  physics={"boundary": "mdbc"}, time={"end": 0.3, "output_interval": 0.1},
+                  output={"vtk": False})
     report = Simulation(case, tmp_path).run()
     assert report.verdict == "completed" and report.n_excluded == 0
     tank = case.geometry.solids[0]

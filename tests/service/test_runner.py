@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from engine.case import apply_overrides, case_from_dict
-from engine.presets import preset_dict
 from server.db import FAILED, QUEUED, Database, Job, User
 from server.settings import Settings
 from server.streams import SqlEventStream
+from tests.engine.cases import preset
 from tests.service.helpers import small_job
 from worker.runner import JobRunner
 
@@ -16,7 +15,7 @@ def _setup(tmp_path, **settings):
     s.jobs_dir.mkdir(parents=True)
     db = Database(s.db_url)
     body = small_job(t_end=5.0)
-    case = case_from_dict(apply_overrides(preset_dict(body["preset"]), body["overrides"]))
+    case = preset(body["preset"], **body["overrides"])
     with db.session() as session, session.begin():
         user = User(name="alice")
         session.add(user)
