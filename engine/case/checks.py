@@ -1,0 +1,183 @@
+"""Checks of a case that need only the case itself: vector sizes, shapes, overlaps, placement."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from engine.case.base import AXES, TANK_FACES
+from engine.case.probes import PressureProbe, WaterHeightProbe
+from engine.case.shapes import PolygonShape, TankShape, shape_bounds, tank_outer_bounds
+
+if TYPE_CHECKING:
+    from engine.case.model import Case
+
+def _err(loc: tuple, message: str, value: Any = None) -> InitErrorDetails:
+    return InitErrorDetails(type=PydanticCustomError("case", message), loc=loc, input=value)
+
+
+def _check_vector(errors, loc, vec, n, what="point"):
+    if len(vec) != n:
+        axes = ", ".join(AXES[n] if n in AXES else ("x",) * n)
+        errors.append(_err(loc, f"needs {n} components ({axes}) in this {what}, got {len(vec)}",
+                           vec))
+        return False
+    return True
+
+
+def _check_box(errors, loc, shape, dim):
+    ok = _check_vector(errors, loc + ("min",), shape.min, dim)
+    ok = _check_vector(errors, loc + ("max",), shape.max, dim) and ok
+    if ok:
+        for axis, (a, b) in enumerate(zip(shape.min, shape.max)):
+            if not b > a:
+                errors.append(_err(loc + ("max",), f"must be greater than min along "
+                                                   f"{AXES[dim][axis]} (got {b} <= {a})",
+                                   shape.max))
+                return False
+    return ok
+
+
+def _check_polygon(errors, loc, shape, dim):
+    if dim != 2:
+        errors.append(_err(loc + ("type",), "polygons are 2D only; use boxes in 3D", "polygon"))
+        return False
+    for k, v in enumerate(shape.vertices):
+        if not _check_vector(errors, loc + ("vertices", k), v, 2, "vertex"):
+            return False
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+    poly = Polygon(shape.vertices)
+    if not poly.is_valid or poly.area <= 0:
+        errors.append(_err(loc + ("vertices",), "is not a simple polygon of positive area ("
+                           + explain_validity(poly) + ")", shape.vertices))
+        return False
+    return True
+
+
+def _check_shape(errors, loc, shape, dim):
+    if isinstance(shape, PolygonShape):
+        return _check_polygon(errors, loc, shape, dim)
+    ok = _check_box(errors, loc, shape, dim)
+    if isinstance(shape, TankShape):
+        allowed = TANK_FACES[dim]
+        for face in shape.open:
+            if face not in allowed:
+                errors.append(_err(loc + ("open",), f"unknown face '{face}'; faces are "
+                                   + ", ".join(allowed), shape.open))
+                ok = False
+    return ok
+
+
+def _inside(inner_lo, inner_hi, outer_lo, outer_hi, tol):
+    return all(a >= b - tol for a, b in zip(inner_lo, outer_lo)) and \
+        all(a <= b + tol for a, b in zip(inner_hi, outer_hi))
+
+
+def consistency_errors(case: Case) -> list[InitErrorDetails]:
+    dim = case.dimension
+    errors: list[InitErrorDetails] = []
+    if case.gravity is not None:
+        if _check_vector(errors, ("gravity",), case.gravity, dim, "vector") and \
+                case.fluid.sound_speed.c0 is None and not any(case.gravity):
+            errors.append(_err(("fluid", "sound_speed", "c0"),
+                               "is required when gravity is zero (c0 = coefsound sqrt(g H) "
+                               "would vanish)"))
+    shapes_ok = True
+    for i, shape in enumerate(case.geometry.fluid):
+        shapes_ok = _check_shape(errors, ("geometry", "fluid", i), shape, dim) and shapes_ok
+        if isinstance(shape, TankShape):
+            errors.append(_err(("geometry", "fluid", i, "type"), "a tank is a solid", "tank"))
+    for i, shape in enumerate(case.geometry.solids):
+        shapes_ok = _check_shape(errors, ("geometry", "solids", i), shape, dim) and shapes_ok
+    if case.domain is not None:
+        ok = _check_vector(errors, ("domain", "min"), case.domain.min, dim)
+        ok = _check_vector(errors, ("domain", "max"), case.domain.max, dim) and ok
+        if ok and not all(b > a for a, b in zip(case.domain.min, case.domain.max)):
+            errors.append(_err(("domain", "max"), "must be greater than min in every axis",
+                               case.domain.max))
+            shapes_ok = False
+        shapes_ok = shapes_ok and ok
+    for i, probe in enumerate(case.probes):
+        if isinstance(probe, PressureProbe):
+            _check_vector(errors, ("probes", i, "position"), probe.position, dim)
+        elif isinstance(probe, WaterHeightProbe):
+            _check_vector(errors, ("probes", i, "position"), probe.position, dim - 1,
+                          "horizontal position")
+    names = [p.name for p in case.probes]
+    for i, name in enumerate(names):
+        if names.index(name) != i:
+            errors.append(_err(("probes", i, "name"), f"duplicate probe name '{name}'", name))
+    lo, hi = case.guards.density_range
+    if not (0 < lo < case.fluid.rho0 < hi):
+        errors.append(_err(("guards", "density_range"),
+                           f"must bracket rho0 = {case.fluid.rho0} with a positive lower bound",
+                           [lo, hi]))
+    if shapes_ok and not errors:
+        errors.extend(_placement_errors(case))
+    return errors
+
+
+def _placement_errors(case: Case) -> list[InitErrorDetails]:
+    """Fluid inside the domain and the tanks, not buried in solids, not overlapping itself."""
+    from engine.geometry import shape_polygon_2d  # shapely-backed helpers
+
+    dim = case.dimension
+    errors = []
+    dlo, dhi = case.domain_bounds()
+    tol = 1e-9 * max(abs(v) for v in dlo + dhi + [1.0])
+    thickness = case.boundary_layers * case.dp
+    for i, shape in enumerate(case.geometry.fluid):
+        lo, hi = shape_bounds(shape)
+        if not _inside(lo, hi, dlo, dhi, tol):
+            errors.append(_err(("geometry", "fluid", i), "lies (partly) outside the domain"))
+    for i, shape in enumerate(case.geometry.solids):
+        lo, hi = (tank_outer_bounds(shape, thickness, dim) if isinstance(shape, TankShape)
+                  else shape_bounds(shape))
+        if not _inside(lo, hi, dlo, dhi, tol):
+            errors.append(_err(("geometry", "solids", i),
+                               "lies (partly) outside the domain (tank walls included: "
+                               f"{case.boundary_layers} layers of {case.dp} m)"))
+    tanks = [(k, s) for k, s in enumerate(case.geometry.solids) if isinstance(s, TankShape)]
+    for i, shape in enumerate(case.geometry.fluid):
+        lo, hi = shape_bounds(shape)
+        for k, tank in tanks:
+            overlaps = all(a < d and c < b for a, b, c, d in zip(lo, hi, tank.min, tank.max))
+            if overlaps and not _inside(lo, hi, tank.min, tank.max, tol):
+                errors.append(_err(("geometry", "fluid", i),
+                                   f"extends into the walls of tank {k} "
+                                   f"{tank.name!r}: keep fluid inside its interior"))
+    if dim == 2:
+        polys = [shape_polygon_2d(s) for s in case.geometry.fluid]
+        solids = [shape_polygon_2d(s) for s in case.geometry.solids
+                  if not isinstance(s, TankShape)]
+        for i, p in enumerate(polys):
+            for j in range(i):
+                if p.intersection(polys[j]).area > 0:
+                    errors.append(_err(("geometry", "fluid", i), f"overlaps fluid region {j}"))
+            for s in solids:
+                if p.difference(s).area <= 0:
+                    errors.append(_err(("geometry", "fluid", i), "lies entirely inside a solid"))
+                    break
+    else:
+        boxes = [(s.min, s.max) for s in case.geometry.fluid]
+        for i, (lo, hi) in enumerate(boxes):
+            for j in range(i):
+                if all(a < d and c < b for a, b, c, d in zip(lo, hi, *boxes[j])):
+                    errors.append(_err(("geometry", "fluid", i), f"overlaps fluid region {j}"))
+            for s in case.geometry.solids:
+                if not isinstance(s, TankShape) and _inside(lo, hi, s.min, s.max, tol):
+                    errors.append(_err(("geometry", "fluid", i), "lies entirely inside a solid"))
+    for i, probe in enumerate(case.probes):
+        if isinstance(probe, PressureProbe) and not _inside(probe.position, probe.position,
+                                                            dlo, dhi, tol):
+            errors.append(_err(("probes", i, "position"), "lies outside the domain",
+                               probe.position))
+        if isinstance(probe, WaterHeightProbe) and not _inside(
+                probe.position, probe.position, dlo[:-1], dhi[:-1], tol):
+            errors.append(_err(("probes", i, "position"), "lies outside the domain",
+                               probe.position))
+    return errors
+
+

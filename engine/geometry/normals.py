@@ -1,0 +1,57 @@
+"""mDBC normals: the interface point of each boundary particle, and the vector to it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.geometry.facets import Facets
+from engine.geometry.regions import TOL
+
+CORNER_REACH = 1.8  # a right-angled vertex is sqrt(3) = 1.73 times the face distance away
+
+
+def interface_points(facets: Facets, points: np.ndarray, dp: float, chunk: int = 20000):
+    """Closest wetted-surface point of each boundary particle (the paper's interface point).
+
+    Where two or three facets are equally close and their planes meet, the point is where they
+    meet (the corner point): an edge or a vertex. A corner farther than 1.8 times the distance
+    (an edge sharper than 67 degrees) is not used: the nearest face is, as in DualSPHysics.
+    Returns ``(interface, distance)``.
+    """
+    n, dim = points.shape
+    out = np.empty_like(points)
+    dist = np.empty(n)
+    tol = 1e3 * TOL * dp
+    for s in range(0, n, chunk):
+        p = points[s:s + chunk]
+        feet = facets.foot_points(p)
+        d = np.linalg.norm(feet - p[:, None, :], axis=2)
+        order = np.argsort(d, axis=1)
+        best = order[:, 0]
+        rows = np.arange(len(p))
+        foot = feet[rows, best]
+        dmin = d[rows, best]
+        for i in np.nonzero((d[rows, order[:, 1]] - dmin < tol) if d.shape[1] > 1 else [])[0]:
+            ties = [m for m in order[i] if d[i, m] - dmin[i] < tol]
+            # Pieces of one face (split where other solids cover it) are one plane.
+            planes = np.unique(np.round(np.column_stack(
+                [facets.normal[ties], facets.offset[ties]]), 9), axis=0)
+            if len(planes) < 2:
+                continue
+            normals, offsets = planes[:, :dim], planes[:, dim]
+            if len(planes) > dim or np.linalg.matrix_rank(normals, tol=1e-9) < len(planes):
+                continue  # parallel facets (a thin plate's two sides): keep the first
+            gram = normals @ normals.T
+            corner = p[i] - normals.T @ np.linalg.solve(gram, normals @ p[i] - offsets)
+            if np.linalg.norm(corner - p[i]) <= CORNER_REACH * dmin[i] + tol:
+                foot[i] = corner
+        out[s:s + chunk] = foot
+        dist[s:s + chunk] = dmin
+    return out, dist
+
+
+
+
+def mdbc_normals(bpos, iface) -> np.ndarray:
+    """Vector from each boundary particle to its interface point; the ghost is ``r_b + 2 n``."""
+    return iface - bpos
