@@ -52,3 +52,12 @@ def pair_count(b) -> int:
         ftree = cKDTree(fluid)
         total += int(ftree.query_ball_point(pos[:b.nb], r, return_length=True).sum())
     return total
+
+
+def preset_case(name: str, **overrides):
+    """A shipped preset with ``overrides`` deep-merged into it."""
+    import copy
+
+    from engine.case import apply_overrides, case_from_dict
+    from engine.presets import preset_dict
+    return case_from_dict(apply_overrides(copy.deepcopy(preset_dict(name)), overrides))

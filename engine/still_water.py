@@ -10,6 +10,8 @@ From the last frame of a ``result.h5`` of water at rest (depth ``H`` from the ca
 - ``particle_flat`` / ``particle_corner``: the same for the particles' own pressure against the
   hydrostatic pressure at their own depth (what Eq. 12 extrapolates to).
 - ``fluid``: RMS of fluid pressure against ``rho0 g (H - z)``, every fluid particle (Fig. 4).
+
+``H`` is the water's depth as filled: the first frame's highest fluid particle plus dp/2.
 - ``gap``: mean height of the lowest fluid particle of each dp-wide column over the flat bed,
   minus dp/2, in units of dp (0 when the fluid rests on the wall as on the lattice).
 - ``kinetic_energy``: total fluid kinetic energy in the frame (Fig. 5).
@@ -46,14 +48,19 @@ def _corner_points(facets) -> np.ndarray:
 def still_water_metrics(path: str | Path) -> dict:
     with h5py.File(path, "r") as f:
         case = case_from_dict(json.loads(f.attrs["case"]))
-        frame = f["frames"][sorted(f["frames"])[-1]]
+        names = sorted(f["frames"])
+        frame = f["frames"][names[-1]]
         data = {k: frame[k][...] for k in frame}
         t = float(frame.attrs["time"])
+        first = f["frames"][names[0]]
+        top = first["position"][...][first["kind"][...] == FLUID, -1].max()
     dp, h, rho0 = case.dp, case.h, case.fluid.rho0
     g = case.gravity_magnitude
-    depth = case.fluid_height()
+    # The water's surface as filled (the lattice holds whole layers: a 0.5 m box at dp = 0.04
+    # holds 12, up to 0.48 m), not the box's top.
+    surface = top + 0.5 * dp
     bottom = min(s.min[-1] for s in case.geometry.fluid)
-    surface = bottom + depth
+    depth = surface - bottom
     scale = rho0 * g * depth
     kind, pos, press = data["kind"], data["position"], data["pressure"]
     bnd = kind == BOUNDARY

@@ -8,8 +8,9 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, box as shapely_box
 
-from engine.case import Case, PolygonShape, TankShape
-from engine.geometry.regions import TOL, Region, covered, shape_polygon_2d, solid_regions
+from engine.case import TANK_FACES, Case, PolygonShape, TankShape
+from engine.geometry.regions import (TOL, Region, covered, shape_polygon_2d, solid_regions,
+                                     tank_slabs)
 
 
 @dataclass
@@ -44,43 +45,47 @@ class Facets:
 
 
 
+def box_face(lo, hi, axis: int, high: bool):
+    """Face ``(a, b, outward normal)`` of the box [lo, hi] on ``axis`` (its upper one if
+    ``high``): a segment a..b in 2D, the rectangle lo..hi in 3D."""
+    lo, hi = np.array(lo, float), np.array(hi, float)
+    a, b = lo.copy(), hi.copy()
+    a[axis] = b[axis] = hi[axis] if high else lo[axis]
+    n = np.zeros(len(lo))
+    n[axis] = 1.0 if high else -1.0
+    return a, b, n
+
+
 def _candidate_facets(case: Case):
-    """(a, b, normal, solid) of every surface that may face fluid, before coverage is removed."""
+    """(a, b, normal, solid) of every surface that may face fluid, before coverage is removed.
+
+    Boxes and polygons: all their faces, normals outward. Tanks: the interior faces of their
+    closed sides, normals inward, and the end faces of their walls at each open side (the top of
+    an open tank's walls), so that fluid splashing onto a wall's end meets a surface there
+    rather than the inside of the wall."""
     dim = case.dimension
+    t = case.boundary_layers * case.dp
+    faces = TANK_FACES[dim]
     out = []
     for k, shape in enumerate(case.geometry.solids):
-        if dim == 2:
-            if isinstance(shape, PolygonShape):
-                ring = list(shape_polygon_2d(shape).exterior.coords)[:-1]
-                edges = [(ring[i], ring[(i + 1) % len(ring)]) for i in range(len(ring))]
-                for a, b in edges:
-                    d = np.subtract(b, a)
-                    out.append((a, b, np.array([d[1], -d[0]]) / np.hypot(*d), k))
-                continue
-            (x0, z0), (x1, z1) = shape.min, shape.max
-            inward = isinstance(shape, TankShape)
-            sides = {"bottom": ((x0, z0), (x1, z0), (0.0, -1.0)),
-                     "right": ((x1, z0), (x1, z1), (1.0, 0.0)),
-                     "top": ((x1, z1), (x0, z1), (0.0, 1.0)),
-                     "left": ((x0, z1), (x0, z0), (-1.0, 0.0))}
-            for face, (a, b, n) in sides.items():
-                if inward and face in shape.open:
-                    continue
-                n = -np.array(n) if inward else np.array(n)
-                out.append((a, b, n, k))
+        if isinstance(shape, PolygonShape):
+            ring = list(shape_polygon_2d(shape).exterior.coords)[:-1]
+            for i in range(len(ring)):
+                a, b = np.array(ring[i]), np.array(ring[(i + 1) % len(ring)])
+                d = b - a
+                out.append((a, b, np.array([d[1], -d[0]]) / np.hypot(*d), k))
+        elif isinstance(shape, TankShape):
+            for j, face in enumerate(faces):
+                if face not in shape.open:
+                    a, b, n = box_face(shape.min, shape.max, j // 2, j % 2 == 1)
+                    out.append((a, b, -n, k))
+            for slab in tank_slabs(shape, k, t, dim):
+                for j, face in enumerate(faces):
+                    if face in shape.open:
+                        out.append((*box_face(slab.lo, slab.hi, j // 2, j % 2 == 1), k))
         else:
-            lo, hi = np.array(shape.min, float), np.array(shape.max, float)
-            inward = isinstance(shape, TankShape)
-            names = ("left", "right", "front", "back", "bottom", "top")
-            for j, face in enumerate(names):
-                if inward and face in shape.open:
-                    continue
-                axis, high = j // 2, j % 2 == 1
-                a, b = lo.copy(), hi.copy()
-                a[axis] = b[axis] = hi[axis] if high else lo[axis]
-                n = np.zeros(3)
-                n[axis] = 1.0 if high else -1.0
-                out.append((a, b, -n if inward else n, k))
+            for j in range(2 * dim):
+                out.append((*box_face(shape.min, shape.max, j // 2, j % 2 == 1), k))
     return out
 
 

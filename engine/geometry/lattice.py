@@ -1,14 +1,22 @@
-"""The particle lattice ``origin + (i + 1/2) dp`` and which of its points a shape takes."""
+"""The fluid's lattice ``origin + (i + 1/2) dp`` and which of its points a fluid region takes.
+
+A lattice point stands for the cell of size dp around it. A box takes the points whose cells'
+centres lie in it, half-open at its upper faces (``lo <= x < hi``), so stacked boxes never share a
+point and a box of n dp holds exactly n layers; where its size is not a multiple of dp it holds
+the whole layers below its upper faces. Fluid is carved from the solids: no fluid point lies inside
+a solid or closer than dp/2 to one, the distance at which the body-fitted wall layers
+(:mod:`engine.geometry.layers`) put their outer layer on the other side.
+"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import shapely
 
-from engine.case import Case, TankShape
-from engine.geometry.facets import surface_distance
-from engine.geometry.regions import TOL, covered, inside_shape
+from engine.case import Case, PolygonShape, TankShape
+from engine.geometry.regions import TOL, Region, shape_polygon_2d
 
 
 def lattice_origin(case: Case) -> np.ndarray:
@@ -18,42 +26,56 @@ def lattice_origin(case: Case) -> np.ndarray:
     return np.array(case.domain_bounds()[0], float)
 
 
-def _axis_points(origin, lo, hi, dp):
+def lattice_axis(origin, lo, hi, dp):
     """Lattice coordinates ``origin + (i + 1/2) dp`` within [lo, hi] (inclusive, tolerant)."""
     i0 = math.ceil((lo - origin) / dp - 0.5 - TOL)
     i1 = math.floor((hi - origin) / dp - 0.5 + TOL)
     return origin + (np.arange(i0, max(i1 + 1, i0)) + 0.5) * dp
 
 
-def lattice_slabs(origin, lo, hi, dp):
-    """Lattice points in the box [lo, hi], one horizontal slab (fixed z) at a time."""
-    axes = [_axis_points(o, a, b, dp) for o, a, b in zip(origin, lo, hi)]
+def _fluid_axis(origin, lo, hi, dp):
+    """Lattice coordinates in [lo, hi): the cells whose centres a box holds."""
+    i0 = math.ceil((lo - origin) / dp - 0.5 - TOL)
+    i1 = math.ceil((hi - origin) / dp - 0.5 - TOL) - 1
+    return origin + (np.arange(i0, max(i1 + 1, i0)) + 0.5) * dp
+
+
+def product_slabs(axes):
+    """Points of the product of per-axis coordinates, one horizontal slab (fixed z) at a time."""
     if any(len(a) == 0 for a in axes):
         return
-    horizontal = np.stack(np.meshgrid(*axes[:-1], indexing="ij"), axis=-1).reshape(-1, len(lo) - 1)
+    dim = len(axes)
+    horizontal = np.stack(np.meshgrid(*axes[:-1], indexing="ij"), axis=-1).reshape(-1, dim - 1)
     for z in axes[-1]:
         yield np.column_stack([horizontal, np.full(len(horizontal), z)])
 
 
-def fluid_mask(case, shape, pts, regions):
-    """Points of a fluid region that no solid covers."""
-    inside = inside_shape(shape, pts, case.dp)
-    if inside.any() and regions:
-        inside &= ~covered(regions, pts, TOL * case.dp)
-    return inside
+def fluid_slabs(case: Case, shape):
+    """Lattice points a fluid region may take (its bounding box, half-open), by slab."""
+    origin, dp = lattice_origin(case), case.dp
+    lo, hi = (shape_polygon_2d(shape).bounds[:2], shape_polygon_2d(shape).bounds[2:]) \
+        if isinstance(shape, PolygonShape) else (shape.min, shape.max)
+    axes = [(lattice_axis if isinstance(shape, PolygonShape) else _fluid_axis)(o, a, b, dp)
+            for o, a, b in zip(origin, lo, hi)]
+    return product_slabs(axes)
 
 
-def solid_mask(case, shape, regions, pts, facets):
-    """Points of a solid (closed) within the wall thickness of the wetted surface."""
+def inside_fluid_shape(case: Case, shape, pts) -> np.ndarray:
+    """Points a fluid region holds: inside its polygon, or in its box with the box's upper faces
+    open (the rule of :func:`fluid_slabs`)."""
     dp = case.dp
-    if isinstance(shape, TankShape):
-        inside = covered(regions, pts, TOL * dp)
-    else:
-        inside = inside_shape(shape, pts, dp)
-    idx = np.nonzero(inside)[0]
-    if len(idx):
-        near = surface_distance(facets, pts[idx]) <= case.boundary_layers * dp + TOL * dp
-        inside[idx[~near]] = False
+    if isinstance(shape, PolygonShape):
+        return shapely.intersects_xy(shape_polygon_2d(shape).buffer(TOL * dp), pts[:, 0],
+                                     pts[:, 1])
+    return np.all((pts >= np.array(shape.min) - TOL * dp) &
+                  (pts < np.array(shape.max) - TOL * dp), axis=1)
+
+
+def fluid_mask(case: Case, shape, pts, regions: list[Region]):
+    """Points of a fluid region at least dp/2 from every solid."""
+    inside = inside_fluid_shape(case, shape, pts)
+    for r in regions:
+        idx = np.nonzero(inside)[0]
+        if len(idx):
+            inside[idx[r.distance(pts[idx]) < (0.5 - TOL) * case.dp]] = False
     return inside
-
-

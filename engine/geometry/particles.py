@@ -9,9 +9,11 @@ import numpy as np
 from engine.case import Case, CaseError, PolygonShape, TankShape, shape_bounds, tank_outer_bounds
 from engine.geometry.density import BOUNDARY, FLUID, initial_density
 from engine.geometry.facets import Facets, wetted_facets
-from engine.geometry.lattice import fluid_mask, lattice_origin, lattice_slabs, solid_mask
+from engine.geometry.fluid import fluid_fill
+from engine.geometry.layers import boundary_points
 from engine.geometry.normals import interface_points, mdbc_normals
 from engine.geometry.regions import TOL, shape_polygon_2d, solid_regions
+from engine.geometry.thickness import wall_thickness_errors
 
 
 @dataclass
@@ -24,7 +26,7 @@ class ParticleSet:
     density: np.ndarray
     solid: np.ndarray                       # index of the solid of each boundary particle, -1 fluid
     facets: Facets
-    normal: np.ndarray | None = None        # mDBC only: r_interface - r_b per boundary particle
+    normal: np.ndarray | None = None        # r_interface - r_b per boundary particle
     layer: np.ndarray | None = None         # boundary layer index, 0 nearest the fluid
     counts: dict = field(default_factory=dict)
 
@@ -35,7 +37,6 @@ class ParticleSet:
     @property
     def n_fluid(self) -> int:
         return int(np.count_nonzero(self.kind == FLUID))
-
 
 
 def _estimate(case: Case) -> int:
@@ -58,71 +59,6 @@ def _estimate(case: Case) -> int:
     return int(vol / dp ** dim)
 
 
-def _scan(case: Case, regions, facets, max_particles: int | None, store: bool):
-    """Walk every candidate lattice point once; count (and keep) the particles of the case."""
-    dim, dp = case.dimension, case.dp
-    origin = lattice_origin(case)
-    counts = {"fluid_regions": [], "solids": []}
-    kept_b, kept_f = [], []
-    total = 0
-
-    def take(pts, out):
-        nonlocal total, store
-        total += len(pts)
-        if store and max_particles is not None and total > max_particles:
-            store = False
-            out.clear()
-        if store:
-            out.append(pts)
-
-    thickness = case.boundary_layers * dp
-    for k, shape in enumerate(case.geometry.solids):
-        n = 0
-        if isinstance(shape, TankShape):
-            lo, hi = tank_outer_bounds(shape, thickness, dim)
-            own = [r for r in regions if r.solid == k]
-        else:
-            (lo, hi), own = shape_bounds(shape), []
-        for pts in lattice_slabs(origin, lo, hi, dp):
-            pts = pts[solid_mask(case, shape, own, pts, facets)]
-            n += len(pts)
-            take(pts, kept_b)
-        counts["solids"].append(n)
-    for shape in case.geometry.fluid:
-        lo, hi = shape_bounds(shape)
-        n = 0
-        for pts in lattice_slabs(origin, lo, hi, dp):
-            pts = pts[fluid_mask(case, shape, pts, regions)]
-            n += len(pts)
-            take(pts, kept_f)
-        counts["fluid_regions"].append(n)
-    return total, counts, kept_b, kept_f
-
-
-def _dedupe(points: np.ndarray, dp: float) -> np.ndarray:
-    """Indices of boundary points kept so that none is closer than dp/2 to an earlier one."""
-    from scipy.spatial import cKDTree
-    if len(points) == 0:
-        return np.zeros(0, int)
-    tree = cKDTree(points)
-    pairs = tree.query_pairs(0.5 * dp * (1 - 1e-3), output_type="ndarray")
-    drop = np.zeros(len(points), bool)
-    if len(pairs):
-        drop[np.maximum(pairs[:, 0], pairs[:, 1])] = True
-    return np.nonzero(~drop)[0]
-
-
-def count_particles(case: Case, max_particles: int | None = None) -> dict:
-    """Counts without keeping particles; raises CaseError above ``max_particles``."""
-    _check_estimate(case, max_particles)
-    regions = solid_regions(case)
-    facets = wetted_facets(case, regions)
-    total, counts, _, _ = _scan(case, regions, facets, None, store=False)
-    _check_counts(case, total, counts, max_particles)
-    return {"total": total, "boundary": sum(counts["solids"]),
-            "fluid": sum(counts["fluid_regions"]), **counts}
-
-
 def _check_estimate(case, max_particles):
     if max_particles is None:
         return
@@ -133,9 +69,23 @@ def _check_estimate(case, max_particles):
                                      f"of {max_particles:,}; increase dp"}])
 
 
-def _check_counts(case, total, counts, max_particles):
+def _solids(case: Case):
+    """Regions, wetted facets, boundary points, their interface points and layers; refuses
+    walls too thin."""
+    regions = solid_regions(case)
+    facets = wetted_facets(case, regions)
+    errors = wall_thickness_errors(case, regions, facets)
+    if errors:
+        raise CaseError(errors)
+    bpos, owner = boundary_points(case, regions, facets)
+    iface, dist = interface_points(facets, bpos, case.dp)
+    layer = np.minimum(np.floor(dist / case.dp + TOL), 255).astype(np.uint8)
+    return regions, facets, bpos, owner, iface, layer
+
+
+def _check_counts(case, total, fluid_counts, max_particles):
     errors = []
-    for i, n in enumerate(counts["fluid_regions"]):
+    for i, n in enumerate(fluid_counts):
         if n == 0:
             errors.append({"field": f"geometry.fluid[{i}]",
                            "message": "produces no fluid particles at this dp (too small, or "
@@ -148,35 +98,41 @@ def _check_counts(case, total, counts, max_particles):
         raise CaseError(errors)
 
 
+def count_particles(case: Case, max_particles: int | None = None) -> dict:
+    """Counts without packing; raises CaseError above ``max_particles``."""
+    _check_estimate(case, max_particles)
+    regions, facets, bpos, owner, iface, layer = _solids(case)
+    fluid = fluid_fill(case, regions, facets, bpos, iface, layer, fit=False)
+    total = len(bpos) + len(fluid.position)
+    _check_counts(case, total, fluid.counts, max_particles)
+    return {"total": total, "boundary": len(bpos), "fluid": len(fluid.position),
+            "fluid_regions": fluid.counts,
+            "solids": np.bincount(owner, minlength=len(case.geometry.solids)).tolist()}
+
+
 def build_particles(case: Case, max_particles: int | None = None,
                     with_normals: bool | None = None) -> ParticleSet:
-    """All particles of a case; raises CaseError (before keeping anything large) when refused."""
+    """All particles of a case; raises CaseError (before keeping anything large) when refused.
+    Normals (vectors to the interface points) are kept for mDBC and for the count of fluid
+    inside solids (``guards.max_inside_fraction``), or as ``with_normals`` says."""
     _check_estimate(case, max_particles)
     dim, dp = case.dimension, case.dp
-    regions = solid_regions(case)
-    facets = wetted_facets(case, regions)
-    total, counts, kept_b, kept_f = _scan(case, regions, facets, max_particles, store=True)
-    _check_counts(case, total, counts, max_particles)
-    bpos = np.concatenate(kept_b) if kept_b else np.zeros((0, dim))
-    solid_of = np.concatenate([np.full(n, k) for k, n in enumerate(counts["solids"])]) \
-        if counts["solids"] else np.zeros(0, int)
-    keep = _dedupe(bpos, dp)
-    bpos, solid_of = bpos[keep], solid_of[keep]
-    fpos = np.concatenate(kept_f)
+    regions, facets, bpos, solid_of, iface, layer = _solids(case)
+    fluid = fluid_fill(case, regions, facets, bpos, iface, layer)
+    fpos = fluid.position
+    _check_counts(case, len(bpos) + len(fpos), fluid.counts, max_particles)
     pos = np.concatenate([bpos, fpos])
     kind = np.concatenate([np.full(len(bpos), BOUNDARY, np.uint8),
                            np.full(len(fpos), FLUID, np.uint8)])
     solid = np.concatenate([solid_of, np.full(len(fpos), -1)]).astype(np.int16)
-    pset = ParticleSet(dim, dp, pos, kind, initial_density(case, pos, kind), solid, facets)
-    if len(bpos):
-        iface, dist = interface_points(facets, bpos, dp)
-        pset.layer = np.minimum(np.floor(dist / dp + TOL), 255).astype(np.uint8)
-        if with_normals if with_normals is not None else case.physics.boundary == "mdbc":
-            pset.normal = mdbc_normals(bpos, iface)
+    density = initial_density(case, kind, pos[:, -1], fluid.surface)
+    pset = ParticleSet(dim, dp, pos, kind, density, solid, facets, layer=layer)
+    if with_normals is None:
+        with_normals = (case.physics.boundary == "mdbc"
+                        or case.guards.max_inside_fraction is not None)
+    if with_normals:
+        pset.normal = mdbc_normals(bpos, iface)
     pset.counts = {"total": len(pos), "boundary": len(bpos), "fluid": len(fpos),
-                   "solids": [int(np.count_nonzero(solid_of == k))
-                              for k in range(len(case.geometry.solids))],
-                   "fluid_regions": counts["fluid_regions"]}
+                   "solids": np.bincount(solid_of, minlength=len(case.geometry.solids)).tolist(),
+                   "fluid_regions": fluid.counts}
     return pset
-
-

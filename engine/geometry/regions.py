@@ -28,6 +28,12 @@ class Region:
             return shapely.intersects_xy(poly, pts[:, 0], pts[:, 1])
         return np.all((pts >= self.lo - tol) & (pts <= self.hi + tol), axis=1)
 
+    def distance(self, pts: np.ndarray) -> np.ndarray:
+        """Distance of each point to the region (0 inside)."""
+        if self.polygon is not None:
+            return shapely.distance(self.polygon, shapely.points(pts))
+        return np.linalg.norm(np.maximum(np.maximum(self.lo - pts, pts - self.hi), 0.0), axis=1)
+
 
 def shape_polygon_2d(shape) -> Polygon:
     """A 2D fluid or solid shape as a shapely polygon (a tank: its interior)."""

@@ -30,12 +30,13 @@ def _both_methods(folder, dp, end):
 
 
 def test_coarse_still_water_mdbc_walls_beat_dbc_and_close_the_gap(tmp_path):
-    # dp = 0.04 m (1,266 particles), 2 s: about 20 s per method here. At this resolution the
-    # study (docs/still_water_study.md) measures 16 % (DBC) against 5 % (mDBC) at 4 s.
+    # dp = 0.04 m (1,202 particles), 2 s: about 10 s per method here. The kinetic energies are
+    # not compared at this resolution: the 0.24 m wedge is six spacings tall, its body-fitted
+    # layers overlap throughout, and both methods carry a slow circulation around it
+    # (docs/validation.md, "Body-fitted solids"); at dp = 0.02 (the next test) they are.
     dbc, mdbc = _both_methods(tmp_path, 0.04, 2.0)
     assert mdbc["wall_flat"] < dbc["wall_flat"] and mdbc["wall_corner"] < dbc["wall_corner"]
     assert abs(mdbc["gap"]) < 0.5
-    assert mdbc["kinetic_energy"] < dbc["kinetic_energy"]
 
 
 def test_the_wedge_at_dp_0_02_meets_the_acceptance_figures(tmp_path):
@@ -57,7 +58,7 @@ def test_a_wall_with_no_fluid_in_reach_keeps_a_finite_density(tmp_path):
                                   "time": {"end": 0.2, "output_interval": 0.1},
                                   "output": {"vtk": False}})
     data["geometry"]["solids"].append({"type": "polygon", "name": "hanging block", "vertices": [
-        [1.0, 1.0], [1.4, 1.0], [1.4, 1.1], [1.0, 1.1]]})
+        [1.0, 1.0], [1.4, 1.0], [1.4, 1.16], [1.0, 1.16]]})   # 4 layers of dp = 0.04 thick
     case = case_from_dict(data)
     report = Simulation(case, tmp_path).run()
     assert report.verdict == "completed"

@@ -1,0 +1,63 @@
+"""Walls thick enough for the kernel: every wetted surface has ceil(2h/dp) layers behind it.
+
+A fluid particle next to a wall needs the wall's particles across its whole support (2h); behind
+a thinner solid its support reaches the fluid on the far side, through the solid, and the far
+side's pressure pushes through the wall. So a solid that cannot hold the layers is refused before
+a run, naming it, rather than run wrong. The test marches inward from points along each wetted
+facet, (k + 1/2) dp deep for every layer k; every such point must lie inside a solid. Points within
+a wall thickness of a facet's ends are left out (the tip of a wedge is thinner than the wall near
+its point, unavoidably and harmlessly); a facet shorter than that is tested at its middle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.case import Case
+from engine.geometry.facets import Facets
+from engine.geometry.regions import TOL, Region, covered
+
+
+def _samples(a, b, dim: int, margin: float, dp: float) -> np.ndarray:
+    """Points of the facet a..b (segment, or axis-aligned rectangle) at least ``margin`` from
+    its ends, every dp (its middle when it is too small)."""
+    if dim == 2:
+        length = float(np.linalg.norm(b - a))
+        ts = np.arange(margin, length - margin + 1e-12, dp) / length if length > 2 * margin \
+            else np.array([0.5])
+        return a + ts[:, None] * (b - a)
+    axes = []
+    for d in range(3):
+        lo, hi = min(a[d], b[d]), max(a[d], b[d])
+        axes.append(np.arange(lo + margin, hi - margin + 1e-12, dp) if hi - lo > 2 * margin
+                    else np.array([0.5 * (lo + hi)]))
+    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+
+def wall_thickness_errors(case: Case, regions: list[Region], facets: Facets) -> list[dict]:
+    """One error per solid that is thinner than the wall layers behind part of its surface."""
+    dim, dp, layers = case.dimension, case.dp, case.boundary_layers
+    depths = (np.arange(layers) + 0.5) * dp
+    thin: dict[int, tuple[float, np.ndarray]] = {}
+    for a, b, n, k in zip(facets.a, facets.b, facets.normal, facets.solid):
+        pts = _samples(a, b, dim, layers * dp, dp)
+        probes = pts[:, None, :] - depths[None, :, None] * n[None, None, :]
+        inside = covered(regions, probes.reshape(-1, dim), TOL * dp).reshape(len(pts), layers)
+        if inside.all():
+            continue
+        row = int(np.argmin(inside.all(axis=1)))
+        held = int(np.argmin(inside[row])) if not inside[row].all() else layers
+        if k not in thin or held < thin[k][0]:
+            thin[int(k)] = (held, pts[row])
+    errors = []
+    for k, (held, where) in sorted(thin.items()):
+        shape = case.geometry.solids[k]
+        at = ", ".join(f"{c:.4g}" for c in where)
+        errors.append({"field": f"geometry.solids[{k}]",
+                       "message": f"{shape.type} {shape.name!r} holds only {held} of the "
+                                  f"{layers} wall layers of {dp:g} m behind its surface at "
+                                  f"({at}) m: walls must be at least ceil(2h/dp) dp = "
+                                  f"{layers * dp:.4g} m thick so that the kernel support of the "
+                                  f"fluid beside them does not reach through; make the solid "
+                                  f"thicker, or lower dp or h/dp"})
+    return errors
