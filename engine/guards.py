@@ -75,3 +75,44 @@ class RunGuards:
                     f"{100 * growth:.3g} % of its scale above its lowest value, with no energy "
                     f"source (limit {100 * self.g.max_energy_growth:g} %)")
         return None
+
+
+MACH_LIMIT = 0.3     # beyond it the density errors of weak compressibility (~Ma^2) pass 10 %
+THIN_BODY = 0.1      # c0 from a fluid body thinner than this share of the domain height
+
+
+def run_warnings(case, report) -> list[str]:
+    """What a finished run should tell its user beyond the verdict: exclusions, fluid inside
+    solids, a flow too fast for its speed of sound, a sound speed taken from a thin body."""
+    out = []
+    if report.n_excluded:
+        reasons = ", ".join(f"{n} for {k}" for k, n in sorted(report.excluded_by_reason.items()))
+        out.append(f"{report.n_excluded} fluid particles excluded ({reasons}); see /excluded in "
+                   "result.h5")
+    if report.inside_solid_max:
+        out.append(f"up to {report.inside_solid_max} fluid particles were inside solids after "
+                   f"a step (more than {case.guards.inside_depth:g} dp behind a wall's "
+                   f"interface; deepest {report.inside_solid_depth_max:.3g} dp)")
+    if report.mach_max > MACH_LIMIT:
+        out.append(f"the flow reached Mach {report.mach_max:.2f} (|v|max / c0 with c0 = "
+                   f"{case.c0:.4g} m/s): above {MACH_LIMIT} the fluid compresses by more than "
+                   f"about 10 %, which distorts impact pressures; raise "
+                   f"fluid.sound_speed.coefsound or c0")
+    out += sound_speed_warnings(case)
+    return out
+
+
+def sound_speed_warnings(case) -> list[str]:
+    """A warning when c0 = coefsound sqrt(g H) took H from fluid thinner than a tenth of the
+    domain's height: the water that later falls or sloshes through the domain moves faster
+    than that H suggests."""
+    s = case.fluid.sound_speed
+    if s.c0 is not None or s.depth is not None:
+        return []
+    lo, hi = case.domain_bounds()
+    height = case.fluid_height()
+    if height >= THIN_BODY * (hi[-1] - lo[-1]):
+        return []
+    return [f"c0 = {case.c0:.4g} m/s was derived from a fluid body {height:.4g} m high, less "
+            f"than {THIN_BODY:g} of the domain height {hi[-1] - lo[-1]:.4g} m; set "
+            "fluid.sound_speed.depth to the largest height water falls or rises through, or c0"]

@@ -111,11 +111,13 @@ def solve_ghost_system_3d(a00, a01, a02, a03, a10, a11, a12, a13,
     return rho_g, s_x, s_y, s_z, norm_a * norm_i
 
 
-def boundary_density(rho_old, kernel_sum, shepard_sum, rho_g, slope_dot_offset, cond,
-                     cond_max, rho0):
+def boundary_density(kernel_sum, shepard_sum, rho_g, slope_dot_offset, cond, cond_max, rho0):
     """Density of a boundary particle from its ghost node (Eqs. 11 and 12).
 
-    - no fluid neighbour (``kernel_sum == 0``): the particle keeps ``rho_old``;
+    - no fluid neighbour (``kernel_sum == 0``): rho0, the rest state of a dry wall (the paper
+      keeps the previous density; a density left over from an impact then pushes the next
+      fluid to arrive with a pressure no fluid holds, the spurious spot of its Fig. 8;
+      DualSPHysics sets rho0 too);
     - ill-conditioned system (``cond > cond_max``): the Shepard value ``shepard_sum/kernel_sum``
       of Eq. 11 with zero gradient;
     - otherwise Eq. 12: ``rho_b = rho_g + (r_b - r_g) . grad rho_g`` where
@@ -124,7 +126,7 @@ def boundary_density(rho_old, kernel_sum, shepard_sum, rho_g, slope_dot_offset, 
     fluid in with a negative pressure.
     """
     if kernel_sum == ZERO:
-        return rho_old
+        return rho0
     if cond <= cond_max:
         rho_b = rho_g + slope_dot_offset
     else:

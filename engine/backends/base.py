@@ -26,6 +26,8 @@ class StepOutcome:
     refused: bool          # dt below the floor or not finite: nothing was advanced
     acc_max: float
     vel_max: float
+    inside: int = 0        # fluid particles inside solids after the step
+    depth_max: float = -math.inf   # the deepest of them, behind its wall's interface [m]
 
 
 class Backend:
@@ -60,8 +62,14 @@ class Backend:
             return StepOutcome(dt, dt_limit, 0, True, stats[0], stats[1])
         self.predict(dt)
         dt_next = self._dt(self.compute_forces())
-        flagged = self.correct(dt)
-        return StepOutcome(dt, dt_next, flagged, False, stats[0], stats[1])
+        flagged, inside, depth_max = self.correct(dt)
+        return StepOutcome(dt, dt_next, flagged, False, stats[0], stats[1], inside, depth_max)
+
+    def wall_from_fluid(self):
+        """mDBC: wall densities from the fluid now (the step does this first; done at set-up
+        too, so that the first frame and the first wall-pressure samples read wet walls)."""
+        if self.features.boundary == "mdbc":
+            self.boundary_correction()
 
     def initial_host_state(self) -> dict:
         """The initial particle arrays on the host, boundary particles sorted by cell (they do
@@ -72,18 +80,33 @@ class Backend:
         a = {"pos": np.ascontiguousarray(p.position.T, dtype=np.float64),
              "vel": np.zeros((dim, n), ft), "rho": p.density.astype(ft),
              "ids": np.arange(n, dtype=np.int64), "keys": np.zeros(n, np.int64),
-             "bstart": np.zeros(g.ncells + 2, np.int64), "ghost": None, "rho_wall": None}
+             "bstart": np.zeros(g.ncells + 2, np.int64), "normal": None, "rho_wall": None,
+             "wall_sum": None}
+        if self.features.boundary == "mdbc" or self.features.near_wall:
+            a["normal"] = np.ascontiguousarray(p.normal.T)
         if self.features.boundary == "mdbc":
-            a["ghost"] = np.ascontiguousarray((p.position[:nb] + 2.0 * p.normal).T)
             a["rho_wall"] = a["rho"][:nb].copy()
+            a["wall_sum"] = np.zeros(nb, ft)
         compute_keys(a["pos"], 0, nb, np.zeros(nb, np.int8), prm.ox, prm.oy, prm.oz,
                      prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, a["keys"])
         order = np.zeros(nb, np.int64)
         counting_sort(a["keys"], 0, nb, g.ncells, order, a["bstart"])
-        for name in ("pos", "vel", "rho", "ids", "keys", "ghost", "rho_wall"):
+        for name in ("pos", "vel", "rho", "ids", "keys", "normal", "rho_wall", "wall_sum"):
             if a[name] is not None:
                 (permute_rows if a[name].ndim == 2 else permute)(a[name], order, 0)
         return a
+
+    def sensor_tables(self, ids, weights, start, points) -> dict:
+        """Host arrays of the wall-pressure sensors (see ``set_sensors``): the boundary rows of
+        the particles (by id) each reads, their weights and offsets, the sample points as
+        (x, y, z) columns; placeholders where the boundary method reads no such thing."""
+        row_of = np.empty(self.nb, np.int64)
+        row_of[np.asarray(self.ids_host()[:self.nb])] = np.arange(self.nb)
+        n = len(start) - 1
+        pts = np.array([self.point3(p) for p in points], np.float64).reshape(n, 3).T
+        return {"rows": row_of[np.asarray(ids, np.int64)] if len(ids) else np.zeros(1, np.int64),
+                "weights": np.asarray(weights, np.float64) if len(ids) else np.zeros(1),
+                "start": np.asarray(start, np.int64), "points": np.ascontiguousarray(pts)}
 
     def fluid_energy(self, guards) -> float:
         """Kinetic + gravitational + elastic energy of the active fluid (the energy guard)."""

@@ -23,6 +23,7 @@ class CpuBackend(Backend):
         self.device = f"CPU, {numba.get_num_threads()} Numba threads ({os.cpu_count()} cores)"
         self._allocate()
         self.sort_fluid()
+        self.wall_from_fluid()
 
     # Arrays -----------------------------------------------------------------------------------
     def _allocate(self):
@@ -38,6 +39,11 @@ class CpuBackend(Backend):
         self.vrate = np.zeros(nf, ft)
         self.status = np.zeros(nf, np.int8)
         self.order = np.zeros(max(nb, nf), np.int64)
+        # Placeholders keep one signature for every feature set; a loop that does not use them
+        # never reads them.
+        self.near = np.full(nf if self.features.near_wall else 1, -1, np.int64)
+        if self.normal is None:
+            self.normal = np.zeros((dim, 1))
         self.fstart = np.zeros(self.grid.ncells + 2, np.int64)
 
     def _keys(self, first, last, status):
@@ -68,7 +74,7 @@ class CpuBackend(Backend):
         k.pressures(self.rho, self.press, nb + nfa, prm)
         k.fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
                        self.bstart, self.fstart, g.nx, g.ny, prm, self.acc, self.drho,
-                       self.vrate)
+                       self.vrate, self.near)
         if self.features.boundary == "dbc":
             k.boundary_continuity(self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny,
                                   prm, self.drho)
@@ -76,17 +82,19 @@ class CpuBackend(Backend):
 
     def boundary_correction(self):
         g = self.grid
-        self.kernels.mdbc_ghost_density(self.pos, self.rho, self.rho_wall, self.nb, self.ghost,
-                                        self.fstart, g.nx, g.ny, g.nz, self.params)
+        self.kernels.mdbc_ghost_density(self.pos, self.rho, self.rho_wall, self.wall_sum, self.nb,
+                                        self.normal, self.fstart, g.nx, g.ny, g.nz, self.params)
 
     def predict(self, dt):
         self.kernels.predictor(self.pos, self.vel, self.rho, self.acc, self.drho, self.nb,
                                self.nfa, dt, self.pos_n, self.vel_n, self.rho_n, self.params)
 
-    def correct(self, dt) -> int:
-        return int(self.kernels.corrector(self.pos, self.vel, self.rho, self.acc, self.drho,
-                                          self.nb, self.nfa, dt, self.pos_n, self.vel_n,
-                                          self.rho_n, self.params, self.status))
+    def correct(self, dt):
+        flagged, inside, deepest = self.kernels.corrector(
+            self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, dt,
+            self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.near,
+            self.normal)
+        return int(flagged), int(inside), float(deepest)
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
@@ -128,14 +136,51 @@ class CpuBackend(Backend):
                                           self.params, out)
         return out
 
+    def ids_host(self):
+        return self.ids
+
+    def set_sensors(self, ids, weights, start, points):
+        """Wall-pressure sensors: with mDBC, the boundary particles (ids) and weights sensor s
+        reads are ``ids[start[s]:start[s + 1]]``; with DBC, it reads the fluid at ``points[s]``."""
+        self.sensors = self.sensor_tables(ids, weights, start, points)
+        n = len(start) - 1
+        self.sensor_out = np.zeros((n, 2))
+        self.sensor_acc = np.zeros((n, 3))
+
+    def sensors_now(self):
+        """(pressure, wetness sum) of every sensor now (see interactions.sensor_at)."""
+        g, s = self.grid, self.sensors
+        self.kernels.sensors_now(s["rows"], s["weights"], s["start"], s["points"], self.pos,
+                                 self.rho, self.press, self._wall(self.rho_wall),
+                                 self._wall(self.wall_sum), self.fstart, g.nx, g.ny, g.nz,
+                                 self.params, self.sensor_out)
+        return self.sensor_out.copy()
+
+    def _wall(self, a):
+        return a if a is not None else self.rho[:1]
+
+    def accumulate_sensors(self, dt, wet_sum):
+        """Add this step to the sensors' time integrals (p while wet, wet time, time)."""
+        now = self.sensors_now()
+        wet = now[:, 1] >= wet_sum
+        self.sensor_acc[:, 0] += dt * np.where(wet, now[:, 0], 0.0)
+        self.sensor_acc[:, 1] += dt * wet
+        self.sensor_acc[:, 2] += dt
+
+    def sensor_means(self):
+        """The sensors' integrals since the last call (then zeroed)."""
+        out = self.sensor_acc.copy()
+        self.sensor_acc[:] = 0.0
+        return out
+
     def probe_kinetic_energy(self):
         return float(ck.kinetic_energy(self.vel, self.nb, self.nfa, self.params.mass))
 
     def export_arrays(self):
         return {"pos": self.pos, "vel": self.vel, "rho": self.rho, "ids": self.ids,
                 "keys": self.keys, "status": self.status,
-                **({"ghost": self.ghost, "rho_wall": self.rho_wall}
-                   if self.ghost is not None else {})}
+                **({"rho_wall": self.rho_wall, "wall_sum": self.wall_sum}
+                   if self.rho_wall is not None else {})}
 
     def import_arrays(self, arrays):
         for name, value in arrays.items():

@@ -27,7 +27,7 @@ FAST = {"contract", "arcp", "nsz", "reassoc", "afn"}
 # The per-particle bodies the loops call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
-point_sums_at = None
+point_sums_at = sensor_at = None
 
 
 @functools.lru_cache(maxsize=None)
@@ -39,10 +39,10 @@ def cpu_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def fluid_forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm,
-                     acc, drho, vrate):
+                     acc, drho, vrate, near):
         for ii in prange(nfa):
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate)
+                            acc, drho, vrate, near)
 
     def dt_stats(acc, vel, vrate, nb, nfa):
         """Largest |acceleration|, |velocity| and viscous rate over active fluid."""
@@ -64,9 +64,10 @@ def cpu_kernels(feat: Features) -> KernelSet:
         for b in prange(nb):
             boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho)
 
-    def mdbc_ghost_density(pos, rho, rho_wall, nb, ghost, fstart, nx, ny, nz, prm):
+    def mdbc_ghost_density(pos, rho, rho_wall, wall_sum, nb, normal, fstart, nx, ny, nz, prm):
         for b in prange(nb):
-            mdbc_ghost_density_at(b, pos, rho, rho_wall, ghost, fstart, nx, ny, nz, prm)
+            mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny, nz,
+                                  prm)
 
     def predictor(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm):
         half = 0.5 * dt
@@ -76,22 +77,39 @@ def cpu_kernels(feat: Features) -> KernelSet:
             for b in prange(nb):
                 predict_boundary_at(b, rho, drho, half, rho_n, prm)
 
-    def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status):
-        """Symplectic corrector; returns how many fluid particles it marked."""
+    def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
+                  near, normal):
+        """Symplectic corrector; returns how many fluid particles it marked, how many are
+        inside solids (deeper than ``prm.inside_depth``) and the largest depth."""
         flagged = 0
+        inside = 0
+        deepest = -math.inf
         for ii in prange(nfa):
-            if correct_fluid_at(ii, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n, rho_n,
-                                prm, status) != OK:
+            code, depth = correct_fluid_at(ii, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
+                                           rho_n, prm, status, near, normal)
+            if code != OK:
                 flagged += 1
+            if depth > prm.inside_depth:
+                inside += 1
+            deepest = max(deepest, depth)
         if DBC:
             for b in prange(nb):
                 correct_boundary_at(b, rho, drho, dt, rho_n, prm)
-        return flagged
+        return flagged, inside, deepest
 
     def line_volume_fraction(px, py, zs, pos, rho, press, fstart, nx, ny, nz, prm, out):
         """Kernel-summed fluid volume ``sum_j V_j W`` at the points (px, py, zs[k])."""
         for k in range(zs.size):
             out[k] = point_sums_at(px, py, zs[k], pos, rho, press, fstart, nx, ny, nz, prm)[0]
+
+    def sensors_now(rows, weights, start, points, pos, rho, press, rho_wall, wall_sum, fstart,
+                    nx, ny, nz, prm, out):
+        """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``."""
+        for s in range(out.shape[0]):
+            p, wet = sensor_at(s, rows, weights, start, points, pos, rho, press, rho_wall,
+                               wall_sum, fstart, nx, ny, nz, prm)
+            out[s, 0] = p
+            out[s, 1] = wet
 
     bodies = particle_functions(feat, PHYSICS, njit(cache=True, inline="always"),
                                 njit(cache=True, fastmath=FAST, inline="always"))
@@ -99,6 +117,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
     pairs = njit(parallel=True, cache=True, fastmath=FAST)
     loops = {"pressures": (pressures, plain), "fluid_forces": (fluid_forces, pairs),
              "line_volume_fraction": (line_volume_fraction, njit(cache=True)),
+             "sensors_now": (sensors_now, njit(cache=True)),
              "dt_stats": (dt_stats, plain), "predictor": (predictor, plain),
              "corrector": (corrector, plain)}
     if DBC:

@@ -49,6 +49,7 @@ class CudaBackend(Backend):
         self.device = device_name()
         self._upload()
         self.sort_fluid()
+        self.wall_from_fluid()
 
     # Arrays -----------------------------------------------------------------------------------
     def _upload(self):
@@ -70,7 +71,12 @@ class CudaBackend(Backend):
         self.tmp_vel = zeros((dim, max(nf, 1)), ft)
         self.tmp_rho = zeros(max(nf, 1), ft)
         self.tmp_int = zeros(max(nf, 1), np.int64)
-        self.counter = cuda.to_device(np.zeros(1, np.int64))
+        self.counter = cuda.to_device(np.zeros(2, np.int64))
+        self.deepest = cuda.to_device(np.full(1, -np.inf))
+        # Placeholders keep one signature for every feature set (see CpuBackend._allocate).
+        self.near = cuda.to_device(np.full(nf if self.features.near_wall else 1, -1, np.int64))
+        if self.normal is None:
+            self.normal = cuda.to_device(np.zeros((dim, 1)))
         self.stats = cuda.to_device(np.zeros(3, ft))
 
     def sort_fluid(self):
@@ -104,7 +110,7 @@ class CudaBackend(Backend):
         k.pressures[gk.blocks(nb + nfa), gk.THREADS](self.rho, self.press, nb + nfa, prm)
         k.fluid_forces[gk.blocks(nfa), gk.THREADS](
             self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys, self.bstart,
-            self.fstart, g.nx, g.ny, prm, self.acc, self.drho, self.vrate)
+            self.fstart, g.nx, g.ny, prm, self.acc, self.drho, self.vrate, self.near)
         if self.features.boundary == "dbc":
             k.boundary_continuity[gk.blocks(nb), gk.THREADS](
                 self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny, prm, self.drho)
@@ -117,8 +123,8 @@ class CudaBackend(Backend):
     def boundary_correction(self):
         gk, g = self.gk, self.grid
         self.kernels.mdbc_ghost_density[gk.blocks(self.nb), gk.THREADS](
-            self.pos, self.rho, self.rho_wall, self.nb, self.ghost, self.fstart, g.nx, g.ny,
-            g.nz, self.params)
+            self.pos, self.rho, self.rho_wall, self.wall_sum, self.nb, self.normal, self.fstart,
+            g.nx, g.ny, g.nz, self.params)
 
     def _both(self):
         return self.gk.blocks(max(self.nfa, self.nb)), self.gk.THREADS
@@ -128,12 +134,15 @@ class CudaBackend(Backend):
             self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, 0.5 * dt,
             self.pos_n, self.vel_n, self.rho_n, self.params)
 
-    def correct(self, dt) -> int:
-        self.gk.fill_zero[1, 1](self.counter)
+    def correct(self, dt):
+        self.gk.fill_zero[1, 2](self.counter)
+        self.gk.fill_value[1, 1](self.deepest, -np.inf)
         self.kernels.corrector[self._both()](
             self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, dt,
-            self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.counter)
-        return int(self.counter.copy_to_host()[0])
+            self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.near,
+            self.normal, self.counter, self.deepest)
+        flagged, inside = self.counter.copy_to_host()
+        return int(flagged), int(inside), float(self.deepest.copy_to_host()[0])
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
@@ -188,6 +197,42 @@ class CudaBackend(Backend):
         zs = np.asarray(zs, np.float64)
         return self._point_sums(np.vstack([np.full_like(zs, x), np.full_like(zs, y), zs]))[0]
 
+    def ids_host(self):
+        return self.ids.copy_to_host()
+
+    def set_sensors(self, ids, weights, start, points):
+        """As ``CpuBackend.set_sensors``; the tables and integrals live on the device."""
+        cuda = self.cuda
+        self.sensors = {k: cuda.to_device(v)
+                        for k, v in self.sensor_tables(ids, weights, start, points).items()}
+        n = len(start) - 1
+        self.sensor_out = cuda.to_device(np.zeros((n, 2)))
+        self.sensor_acc = cuda.to_device(np.zeros((n, 3)))
+
+    def _sensors_now(self):
+        g, gk, s = self.grid, self.gk, self.sensors
+        wall = self.rho_wall if self.rho_wall is not None else self.rho
+        wet = self.wall_sum if self.wall_sum is not None else self.rho
+        self.kernels.sensors_now[gk.blocks(self.sensor_out.shape[0]), gk.THREADS](
+            s["rows"], s["weights"], s["start"], s["points"], self.pos, self.rho, self.press,
+            wall, wet, self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out)
+
+    def sensors_now(self):
+        self._sensors_now()
+        return self.sensor_out.copy_to_host()
+
+    def accumulate_sensors(self, dt, wet_sum):
+        """The step's sensor integrals, on the device (nothing comes back)."""
+        self._sensors_now()
+        gk = self.gk
+        gk.accumulate_sensors[gk.blocks(self.sensor_out.shape[0]), gk.THREADS](
+            self.sensor_out, self.sensor_acc, dt, wet_sum)
+
+    def sensor_means(self):
+        out = self.sensor_acc.copy_to_host()
+        self.sensor_acc.copy_to_device(np.zeros_like(out))
+        return out
+
     def probe_kinetic_energy(self):
         gk = self.gk
         out = self.cuda.to_device(np.zeros(1, np.float64))
@@ -207,8 +252,8 @@ class CudaBackend(Backend):
     def export_arrays(self):
         out = {name: getattr(self, name).copy_to_host()
                for name in ("pos", "vel", "rho", "ids", "keys", "status")}
-        if self.ghost is not None:
-            out.update(ghost=self.ghost.copy_to_host(), rho_wall=self.rho_wall.copy_to_host())
+        if self.rho_wall is not None:
+            out.update(rho_wall=self.rho_wall.copy_to_host(), wall_sum=self.wall_sum.copy_to_host())
         return out
 
     def import_arrays(self, arrays):

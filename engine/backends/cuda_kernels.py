@@ -15,6 +15,7 @@ not bit for bit.
 from __future__ import annotations
 
 import functools
+import math
 
 from numba import cuda, int64
 
@@ -35,7 +36,7 @@ tait_internal_energy = _device(_tait_internal_energy)
 # The per-particle bodies the kernels call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
-point_sums_at = None
+point_sums_at = sensor_at = None
 
 
 def blocks(n: int) -> int:
@@ -52,21 +53,22 @@ def cuda_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def fluid_forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm,
-                     acc, drho, vrate):
+                     acc, drho, vrate, near):
         ii = cuda.grid(1)
         if ii < nfa:
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate)
+                            acc, drho, vrate, near)
 
     def boundary_continuity(pos, vel, nb, keys, fstart, nx, ny, prm, drho):
         b = cuda.grid(1)
         if b < nb:
             boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho)
 
-    def mdbc_ghost_density(pos, rho, rho_wall, nb, ghost, fstart, nx, ny, nz, prm):
+    def mdbc_ghost_density(pos, rho, rho_wall, wall_sum, nb, normal, fstart, nx, ny, nz, prm):
         b = cuda.grid(1)
         if b < nb:
-            mdbc_ghost_density_at(b, pos, rho, rho_wall, ghost, fstart, nx, ny, nz, prm)
+            mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny, nz,
+                                  prm)
 
     def predictor(pos, vel, rho, acc, drho, nb, nfa, half, pos_n, vel_n, rho_n, prm):
         k = cuda.grid(1)
@@ -76,12 +78,19 @@ def cuda_kernels(feat: Features) -> KernelSet:
             predict_boundary_at(k, rho, drho, half, rho_n, prm)
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
-                  counter):
+                  near, normal, counter, deepest):
+        """Symplectic corrector; ``counter`` gets the flagged particles and those inside solids,
+        ``deepest`` the largest depth inside one (both zeroed / -inf before)."""
         k = cuda.grid(1)
         if k < nfa:
-            if correct_fluid_at(k, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n, rho_n, prm,
-                                status) != OK:
+            code, depth = correct_fluid_at(k, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
+                                           rho_n, prm, status, near, normal)
+            if code != OK:
                 cuda.atomic.add(counter, 0, 1)
+            if depth > prm.inside_depth:
+                cuda.atomic.add(counter, 1, 1)
+            if depth > -math.inf:
+                cuda.atomic.max(deepest, 0, depth)
         if DBC and k < nb:
             correct_boundary_at(k, rho, drho, dt, rho_n, prm)
 
@@ -107,9 +116,19 @@ def cuda_kernels(feat: Features) -> KernelSet:
             out[0, k] = sw
             out[1, k] = spw
 
+    def sensors_now(rows, weights, start, points, pos, rho, press, rho_wall, wall_sum, fstart,
+                    nx, ny, nz, prm, out):
+        """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``."""
+        s = cuda.grid(1)
+        if s < out.shape[0]:
+            p, wet = sensor_at(s, rows, weights, start, points, pos, rho, press, rho_wall,
+                               wall_sum, fstart, nx, ny, nz, prm)
+            out[s, 0] = p
+            out[s, 1] = wet
+
     bodies = particle_functions(feat, PHYSICS, _device)
     kernels = {"pressures": pressures, "fluid_forces": fluid_forces, "dt_stats": dt_stats,
-               "probe_points": probe_points,
+               "probe_points": probe_points, "sensors_now": sensors_now,
                "predictor": predictor, "corrector": corrector}
     if DBC:
         kernels["boundary_continuity"] = boundary_continuity
@@ -234,7 +253,27 @@ def fluid_energy(pos, vel, rho, nb, nfa, mass, gx, gy, gz, b_coef, rho0, out):
 
 
 @cuda.jit
+def accumulate_sensors(now, acc, dt, wet_sum):
+    """Sensor time integrals over a probe interval: ``acc[s] += dt (p if wet else 0, wet, 1)``,
+    wet when the wetness sum reaches ``wet_sum``."""
+    s = cuda.grid(1)
+    if s < now.shape[0]:
+        wet = now[s, 1] >= wet_sum
+        if wet:
+            acc[s, 0] += dt * now[s, 0]
+            acc[s, 1] += dt
+        acc[s, 2] += dt
+
+
+@cuda.jit
 def fill_zero(a):
     k = cuda.grid(1)
     if k < a.shape[0]:
         a[k] = 0
+
+
+@cuda.jit
+def fill_value(a, value):
+    k = cuda.grid(1)
+    if k < a.shape[0]:
+        a[k] = value

@@ -26,24 +26,39 @@ class Features:
     diffusion: str       # "none" | "molteni" | "fourtakas"
     precision: str       # "float64" | "float32"
     probes: tuple[str, ...] = ()
+    no_penetration: bool = False   # mDBC: fluid kept out of the walls in the corrector
+    inside_count: bool = False     # fluid inside solids counted in the corrector
+
+    @property
+    def near_wall(self) -> bool:
+        """The fluid loop records each particle's nearest boundary particle."""
+        return self.no_penetration or self.inside_count
 
     @classmethod
     def from_case(cls, case: Case) -> "Features":
         diffusion = case.physics.density_diffusion
         scheme = diffusion.scheme if diffusion.delta > 0 else "none"
         kinds = tuple(sorted({p.type for p in case.probes}))
-        return cls(case.dimension, case.physics.boundary, scheme, case.physics.precision, kinds)
+        mdbc = case.physics.boundary == "mdbc"
+        return cls(case.dimension, case.physics.boundary, scheme, case.physics.precision, kinds,
+                   no_penetration=mdbc and case.physics.no_penetration,
+                   inside_count=case.guards.max_inside_fraction is not None)
 
     @property
     def variant(self) -> str:
         """Name of the compiled kernel variant, e.g. ``2d-mdbc-fourtakas-float64``."""
-        return f"{self.dim}d-{self.boundary}-{self.diffusion}-{self.precision}"
+        flags = ("-np" if self.no_penetration else "") + ("-in" if self.inside_count else "")
+        return f"{self.dim}d-{self.boundary}-{self.diffusion}-{self.precision}{flags}"
 
     def active(self) -> list[str]:
         out = [f"{self.dim}D", self.boundary.upper(), "symplectic", "wendland", "tait",
                "artificial-viscosity"]
         if self.diffusion != "none":
             out.append(f"density-diffusion-{self.diffusion}")
+        if self.no_penetration:
+            out.append("no-penetration")
+        if self.inside_count:
+            out.append("inside-solid-count")
         out.append(self.precision)
         out += [f"probe-{k}" for k in self.probes]
         return out
@@ -75,6 +90,8 @@ class Params(NamedTuple):
     cell: float              # cell size 2h
     inv_cell: float
     cond_max: float          # mDBC condition-number limit
+    contact: float           # dp/2: distance from a wall within which no-penetration acts
+    inside_depth: float      # depth behind a wall's interface counted as inside a solid
     rho_min: float           # exclusion range
     rho_max: float
     lo_x: float              # domain bounds
@@ -104,6 +121,7 @@ def make_params(case: Case, grid: Grid) -> Params:
         diff_coef=2.0 * delta * h * c0, hydro_coef=rho0 / b, gx=gx, gy=gy, gz=gz,
         ox=grid.origin[0], oy=grid.origin[1], oz=grid.origin[2], cell=grid.cell,
         inv_cell=grid.inv_cell,
-        cond_max=case.physics.mdbc_condition_max,
+        cond_max=case.physics.mdbc_condition_max, contact=0.5 * case.dp,
+        inside_depth=case.guards.inside_depth * case.dp,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],
         lo_x=lo[0], lo_y=lo[1], lo_z=lo[2], hi_x=hi[0], hi_y=hi[1], hi_z=hi[2])

@@ -79,8 +79,8 @@ def compiled_physics(device) -> dict:
     return {name: device(fn) for name, fn in PHYSICS.items()}
 
 
-# Bound in the bodies' globals by particle_functions, per dimension (see separation_in).
-separation = None
+# Bound in the bodies' globals by particle_functions, per feature set (see separation_in).
+separation = wall_contact_at = point_sums_at = None
 
 
 def separation_in(dim: int):
@@ -94,6 +94,69 @@ def separation_in(dim: int):
     return separation
 
 
+def wall_contact_in(dim: int, no_penetration: bool):
+    """``wall_contact_at(i, b, pos, vel, normal, prm)`` for ``dim`` dimensions, with or without
+    the no-penetration correction (compile-time constants of the closure, as
+    :func:`separation_in`)."""
+    DIM, NOPEN = dim, no_penetration
+
+    def wall_contact_at(i, b, pos, vel, normal, prm):
+        """Depth of fluid particle ``i`` behind the interface of its nearest boundary particle
+        ``b`` (the plane through ``r_b + n_b`` normal to ``n_b``; negative in front of it). With
+        no-penetration, a particle closer than dp/2 to that plane loses its velocity towards it
+        (relative to the wall), and one behind it is put back on it; the depth after that is
+        returned."""
+        nx, nz = normal[0, b], normal[DIM - 1, b]
+        ny = normal[1, b] if DIM == 3 else 0.0
+        inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
+        nx, ny, nz = nx * inv, ny * inv, nz * inv
+        d = (pos[0, i] - pos[0, b] - normal[0, b]) * nx + \
+            (pos[DIM - 1, i] - pos[DIM - 1, b] - normal[DIM - 1, b]) * nz
+        if DIM == 3:
+            d += (pos[1, i] - pos[1, b] - normal[1, b]) * ny
+        if NOPEN and d < prm.contact:
+            u = (vel[0, i] - vel[0, b]) * nx + (vel[DIM - 1, i] - vel[DIM - 1, b]) * nz
+            if DIM == 3:
+                u += (vel[1, i] - vel[1, b]) * ny
+            u = min(u, 0.0)
+            push = max(-d, 0.0)
+            vel[0, i] -= u * nx
+            vel[DIM - 1, i] -= u * nz
+            pos[0, i] += push * nx
+            pos[DIM - 1, i] += push * nz
+            if DIM == 3:
+                vel[1, i] -= u * ny
+                pos[1, i] += push * ny
+            d = max(d, 0.0)
+        return -d
+    return wall_contact_at
+
+
+def point_sums_in(dim: int):
+    """``point_sums_at(px, py, pz, pos, rho, press, fstart, nx, ny, nz, prm)`` for ``dim``
+    dimensions (a compile-time constant of the closure, as :func:`separation_in`)."""
+    DY0, DY1 = (-1, 2) if dim == 3 else (0, 1)
+
+    def point_sums_at(px, py, pz, pos, rho, press, fstart, nx, ny, nz, prm):
+        """Probes: ``(sum_j V_j W, sum_j p_j V_j W)`` over the fluid around a point."""
+        cx, cy, cz, fx, fy, fz = point_cell(px, py, pz, nx, ny, nz, prm)
+        sw = 0.0
+        spw = 0.0
+        for dz in range(-1, 2):
+            for dy in range(DY0, DY1):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.support2)
+                for j in range(fstart[lo], fstart[hi]):
+                    r2 = separation(px, py, pz, pos, j)[3]
+                    if r2 < prm.support2:
+                        vw = prm.mass / rho[j] * wendland_w(math.sqrt(r2) * prm.inv_h,
+                                                            prm.alpha_d)
+                        sw += vw
+                        spw += vw * press[j]
+        return sw, spw
+    return point_sums_at
+
+
 def particle_functions(feat: Features, physics: dict, device, pair_device=None) -> dict:
     """The per-particle functions of ``feat`` over ``physics`` (from :func:`compiled_physics`),
     by name, compiled with ``device`` (``pair_device`` for the neighbour sums, e.g. with
@@ -101,15 +164,18 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     pair_device = pair_device or device
     DIM = feat.dim
     DIFF = DIFFUSION_CODES[feat.diffusion]
+    NEAR, NOPEN = feat.near_wall, feat.no_penetration
+    DBC = feat.boundary == "dbc"
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
         press[i] = tait_pressure(rho[i], prm.b_coef, prm.inv_rho0)
 
     def fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                        acc, drho, vrate):
+                        acc, drho, vrate, near):
         """Eqs. 1 and 5 for fluid particle ``nb + ii``: its density rate, acceleration and
-        viscous time-step rate, summed over its boundary and fluid neighbours."""
+        viscous time-step rate, summed over its boundary and fluid neighbours; with the
+        no-penetration or inside-solid features, also its nearest boundary particle (or -1)."""
         h, eta2, mass = prm.h, prm.eta2, prm.mass
         i = nb + ii
         xi, zi = pos[0, i], pos[DIM - 1, i]
@@ -122,6 +188,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         ax = ay = az = 0.0
         dr = 0.0
         vr = 0.0
+        nearest = -1
+        r2_nearest = prm.support2
         cx, cy, cz, fx, fy, fz = key_cell(keys[i], xi, yi, zi, nx, ny, prm)
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
@@ -132,6 +200,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
                     if r2 >= prm.support2:
                         continue
+                    if NEAR and r2 < r2_nearest:
+                        r2_nearest = r2
+                        nearest = j
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
                     vdotr = vxi * rx + vyi * ry + vzi * rz
                     rhoj = rho[j]
@@ -175,6 +246,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             acc[1, ii] = ay + prm.gy
         drho[i] = dr
         vrate[ii] = vr
+        if NEAR:
+            near[ii] = nearest
 
     def boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho):
         """DBC: boundary particle ``b`` evolves its density by continuity with the fluid."""
@@ -197,13 +270,16 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     dr += continuity_term(prm.mass, vdotr, fac)
         drho[b] = dr
 
-    def mdbc_ghost_density_at(b, pos, rho, rho_wall, ghost, fstart, nx, ny, nz, prm):
+    def mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny, nz,
+                              prm):
         """mDBC: density of boundary particle ``b`` from the fluid around its ghost node
-        (Eqs. 9-12), and the same linear field read at its interface point, midway between
-        particle and ghost (``rho_wall``: the density on the wall surface itself)."""
+        ``r_b + 2 n_b`` (Eqs. 9-12), and the same linear field read at its interface point,
+        midway between particle and ghost (``rho_wall``: the density on the wall surface
+        itself); ``wall_sum`` keeps the fluid's kernel sum at the ghost (how wet it is)."""
         h, inv_h = prm.h, prm.inv_h
-        gx, gz = ghost[0, b], ghost[DIM - 1, b]
-        gy = ghost[1, b] if DIM == 3 else 0.0
+        gx = pos[0, b] + 2.0 * normal[0, b]
+        gz = pos[DIM - 1, b] + 2.0 * normal[DIM - 1, b]
+        gy = pos[1, b] + 2.0 * normal[1, b] if DIM == 3 else 0.0
         cx, cy, cz, fx, fy, fz = point_cell(gx, gy, gz, nx, ny, nz, prm)
         # Rows/columns 1.. of the scaled matrix are sum V (-h F) u_r u_c / h: symmetric, so
         # only the upper triangle is summed.
@@ -259,9 +335,10 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 a00, a01, a02, a03, a10, a11, a12, a13, a20, a12, a22, a23,
                 a30, a13, a23, a33, b0, b1, b2, b3)
             slope = (dxb * sx + (pos[1, b] - gy) * sy + dzb * sz) * inv_h
-        rho[b] = boundary_density(rho[b], a00, b0, rho_g, slope, cond, prm.cond_max, prm.rho0)
-        rho_wall[b] = boundary_density(rho_wall[b], a00, b0, rho_g, 0.5 * slope, cond,
-                                       prm.cond_max, prm.rho0)
+        rho[b] = boundary_density(a00, b0, rho_g, slope, cond, prm.cond_max, prm.rho0)
+        rho_wall[b] = boundary_density(a00, b0, rho_g, 0.5 * slope, cond, prm.cond_max,
+                                       prm.rho0)
+        wall_sum[b] = a00
 
     def predict_fluid_at(ii, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n):
         """Symplectic predictor (half step) of fluid particle ``nb + ii``."""
@@ -280,9 +357,10 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         rho[b] = max(rho[b] + half * drho[b], prm.rho0)
 
     def correct_fluid_at(ii, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n, rho_n, prm,
-                         status):
-        """Symplectic corrector of fluid particle ``nb + ii``; returns and stores its status
-        (excluded for density or domain, or non-finite)."""
+                         status, near, normal):
+        """Symplectic corrector of fluid particle ``nb + ii``; stores its status (excluded for
+        density or domain, or non-finite) and returns it with the particle's depth inside a
+        solid (:func:`wall_contact_at`; -inf where no wall is near or the features do not ask)."""
         i = nb + ii
         finite = True
         for d in range(DIM):
@@ -291,6 +369,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             vel[d, i] = v
             pos[d, i] = q
             finite = finite and math.isfinite(q) and math.isfinite(v)
+        depth = -math.inf
+        if NEAR and finite and near[ii] >= 0:
+            depth = wall_contact_at(i, near[ii], pos, vel, normal, prm)
         eps = -(drho[i] / rho[i]) * dt
         r = rho_n[i] * (2.0 - eps) / (2.0 + eps)
         rho[i] = r
@@ -306,30 +387,30 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         elif not inside:
             code = LEFT_DOMAIN
         status[ii] = code
-        return code
+        return code, depth
 
     def correct_boundary_at(b, rho, drho, dt, rho_n, prm):
         """DBC: corrected density of boundary particle ``b``, kept at or above rho0."""
         eps = -(drho[b] / rho[b]) * dt
         rho[b] = max(rho_n[b] * (2.0 - eps) / (2.0 + eps), prm.rho0)
 
-    def point_sums_at(px, py, pz, pos, rho, press, fstart, nx, ny, nz, prm):
-        """Probes: ``(sum_j V_j W, sum_j p_j V_j W)`` over the fluid around a point."""
-        cx, cy, cz, fx, fy, fz = point_cell(px, py, pz, nx, ny, nz, prm)
-        sw = 0.0
-        spw = 0.0
-        for dz in range(-1, 2):
-            for dy in range(DY0, DY1):
-                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
-                                   prm.support2)
-                for j in range(fstart[lo], fstart[hi]):
-                    r2 = separation(px, py, pz, pos, j)[3]
-                    if r2 < prm.support2:
-                        vw = prm.mass / rho[j] * wendland_w(math.sqrt(r2) * prm.inv_h,
-                                                            prm.alpha_d)
-                        sw += vw
-                        spw += vw * press[j]
-        return sw, spw
+    def sensor_at(s, rows, weights, start, points, pos, rho, press, rho_wall, wall_sum, fstart,
+                  nx, ny, nz, prm):
+        """Wall-pressure sensor ``s`` now: ``(pressure, wetness sum)``. mDBC: the weighted
+        interface pressure of its wall particles (``rows`` from ``start[s]`` to
+        ``start[s + 1]``) and the weighted fluid kernel sum at their ghosts; DBC: the Shepard
+        pressure and kernel sum of the fluid at its sample point ``points[:, s]``."""
+        if DBC:
+            sw, spw = point_sums_at(points[0, s], points[1, s], points[2, s], pos, rho, press,
+                                    fstart, nx, ny, nz, prm)
+            return (spw / sw if sw > 0.0 else 0.0), sw
+        p = 0.0
+        wet = 0.0
+        for k in range(start[s], start[s + 1]):
+            b = rows[k]
+            p += weights[k] * tait_pressure(rho_wall[b], prm.b_coef, prm.inv_rho0)
+            wet += weights[k] * wall_sum[b]
+        return p, wet
 
     namespace = dict(physics)
 
@@ -341,6 +422,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     for helper in (face_gap2, row_span, row_cells, key_cell, cell_key, point_cell):
         build(helper.py_func)
     build(separation_in(DIM))
+    build(wall_contact_in(DIM, NOPEN))
+    build(point_sums_in(DIM))
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),
@@ -351,4 +434,5 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "predict_boundary_at": build(predict_boundary_at),
         "correct_fluid_at": build(correct_fluid_at),
         "correct_boundary_at": build(correct_boundary_at),
-        "point_sums_at": build(point_sums_at)}
+        "point_sums_at": namespace["point_sums_at"],
+        "sensor_at": build(sensor_at)}

@@ -56,6 +56,12 @@ class Physics(StrictModel):
         100.0, gt=1, description="mDBC: largest condition number of the scaled ghost system "
                                  "(Eq. 9/10) that is solved; above it the Shepard value (Eq. 11) "
                                  "is used. Default 100.")
+    no_penetration: bool = Field(
+        True, description="mDBC: keep fluid out of the walls. A fluid particle closer than "
+                          "dp/2 to the interface of its nearest boundary particle loses its "
+                          "velocity towards the wall, and one found behind the interface is put "
+                          "back on it (mDBC's wall pushes only through the extrapolated "
+                          "pressure, which a fast or lonely particle can outrun). Default on.")
 
 
 class Guards(StrictModel):
@@ -79,6 +85,14 @@ class Guards(StrictModel):
                                 "0.025, see docs/stability.md).")
     energy_check_every: int = Field(
         20, ge=0, description="Steps between energy checks; 0 turns the check off.")
+    inside_depth: float = Field(
+        0.5, gt=0, description="A fluid particle more than this many dp behind the interface of "
+                               "its nearest boundary particle counts as inside a solid [dp]. "
+                               "Default 0.5.")
+    max_inside_fraction: float | None = Field(
+        0.01, ge=0, le=1, description="More than this fraction of the fluid inside solids at "
+                                      "once stops the run as diverged [-]; null turns the count "
+                                      "off. Default 0.01.")
 
 
 class Time(StrictModel):

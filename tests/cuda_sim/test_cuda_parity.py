@@ -143,7 +143,7 @@ def test_guards_work_on_the_gpu(tmp_path):
 
 def test_a_dbc_gpu_backend_has_no_mdbc_kernel_or_array():
     gpu = _backend(_case("2d-dbc-fourtakas-float64"), "cuda")
-    assert "mdbc_ghost_density" not in gpu.kernels.names and gpu.ghost is None
+    assert "mdbc_ghost_density" not in gpu.kernels.names and gpu.rho_wall is None
     assert gpu.rho_wall is None
     gpu = _backend(_case("2d-mdbc-fourtakas-float64"), "cuda")
     assert "boundary_continuity" not in gpu.kernels.names

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 
 from engine.case import Case, apply_overrides, case_from_dict
 from engine.presets import preset_dict
@@ -55,3 +56,31 @@ def tamper_at(step, change):
             change(sim.backend)
         return False
     return box, hook
+
+
+def geometry_stress(boundary="mdbc", dp=0.01, plate=0.04, end=1.0) -> Case:
+    """A 2D dam break across a raised bed with a 20-degree V-notch, over a vertical plate
+    ``plate`` thick, up a 30-degree slope and over the open top of the tank's right wall: every
+    shape where fluid has got inside mDBC solids."""
+    notch_x, notch_depth = 0.6, 0.05
+    half = notch_depth * math.tan(math.radians(10.0))
+    bed = [[0.0, 0.0], [1.6, 0.0], [1.6, 0.1], [notch_x + half, 0.1],
+           [notch_x, 0.1 - notch_depth], [notch_x - half, 0.1], [0.0, 0.1]]
+    slope_top = 0.1 + 0.4 * math.tan(math.radians(30.0))
+    data = {
+        "name": "geometry_stress", "dimension": 2,
+        "resolution": {"dp": dp, "h_over_dp": 2.0},
+        "domain": {"min": [-0.1, -0.1], "max": [2.2, 1.0]},
+        "geometry": {
+            "fluid": [{"type": "box", "name": "column", "min": [0.0, 0.1], "max": [0.4, 0.44]}],
+            "solids": [
+                {"type": "tank", "name": "tank", "min": [0.0, 0.0], "max": [1.6, 0.45]},
+                {"type": "polygon", "name": "notched bed", "vertices": bed},
+                {"type": "box", "name": "plate", "min": [0.9, 0.1], "max": [0.9 + plate, 0.25]},
+                {"type": "polygon", "name": "slope",
+                 "vertices": [[1.2, 0.1], [1.6, 0.1], [1.6, slope_top]]}]},
+        "physics": {"boundary": boundary},
+        "time": {"end": end, "output_interval": 0.01, "probe_interval": end},
+        "output": {"vtk": False},
+    }
+    return case_from_dict(data)

@@ -5,7 +5,8 @@ import pytest
 
 from engine.backends.features import Features
 from engine.case import case_from_dict
-from engine.geometry import BOUNDARY, FLUID, Facets, ParticleSet, build_particles
+from engine.geometry import (BOUNDARY, FLUID, Facets, ParticleSet, interface_points,
+                             wetted_facets)
 from engine.mdbc import boundary_density, solve_ghost_system_2d, solve_ghost_system_3d
 from engine.run import make_backend
 from tests.engine.cases import free_block
@@ -63,8 +64,8 @@ def test_linear_density_is_reproduced_exactly_at_ghost_nodes(dim, where):
     # particles here have rho > rho0 so the rho0 floor does not act.)
     assert np.all(exact > 1000.0)
     np.testing.assert_allclose(b.rho[:b.nb], exact, rtol=1e-10)
-    np.testing.assert_allclose(b.rho_wall, _linear((b.pos[:, :b.nb] + 0.5 * (
-        b.ghost - b.pos[:, :b.nb])).T, 1050.0, grad), rtol=1e-10)
+    np.testing.assert_allclose(b.rho_wall, _linear((b.pos[:, :b.nb] + b.normal).T, 1050.0,
+                                                   grad), rtol=1e-10)
 
 
 def test_system_solvers_match_numpy_on_random_matrices():
@@ -81,7 +82,7 @@ def test_system_solvers_match_numpy_on_random_matrices():
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_few_neighbours_fall_back_to_shepard_and_none_keeps_the_density(dim):
+def test_few_neighbours_fall_back_to_shepard_and_none_leaves_the_wall_at_rest(dim):
     dp = 0.02
     case = free_block(dim=dim, dp=dp, size=0.1, boundary="mdbc")
     origin = np.full(dim, 0.5)
@@ -96,24 +97,26 @@ def test_few_neighbours_fall_back_to_shepard_and_none_keeps_the_density(dim):
     b.rho[:b.nb] = [1001.0, 1234.5]
     b.boundary_correction()
     # Two neighbours leave the 3x3 (4x4) system singular: the Shepard mean of the two is used,
-    # bounded by the neighbours' densities; the lonely particle keeps what it had.
+    # bounded by the neighbours' densities; the dry one returns to rest (rho0), whatever it
+    # had, and its wetness (the kernel sum at its ghost) is 0.
     assert 1004.0 <= b.rho[0] <= 1010.0
-    assert b.rho[1] == 1234.5
+    assert b.rho[1] == case.fluid.rho0 and b.wall_sum[1] == 0.0 < b.wall_sum[0]
 
 
 def test_boundary_density_rules():
-    assert boundary_density(1100.0, 0.0, 0.0, 0.0, 0.0, np.inf, 100.0, 1000.0) == 1100.0
-    assert boundary_density(1100.0, 0.5, 505.0, 0.0, 0.0, 1e9, 100.0, 1000.0) == 1010.0
-    assert boundary_density(1100.0, 1.0, 0.0, 1003.0, 2.0, 10.0, 100.0, 1000.0) == 1005.0
-    assert boundary_density(1100.0, 1.0, 0.0, 990.0, 2.0, 10.0, 100.0, 1000.0) == 1000.0
+    # kernel sum, Shepard sum, rho_g, slope . offset, condition number, its limit, rho0
+    assert boundary_density(0.0, 0.0, 0.0, 0.0, np.inf, 100.0, 1000.0) == 1000.0   # dry
+    assert boundary_density(0.5, 505.0, 0.0, 0.0, 1e9, 100.0, 1000.0) == 1010.0    # Shepard
+    assert boundary_density(1.0, 0.0, 1003.0, 2.0, 10.0, 100.0, 1000.0) == 1005.0  # Eq. 12
+    assert boundary_density(1.0, 0.0, 990.0, 2.0, 10.0, 100.0, 1000.0) == 1000.0   # floor
 
 
 def _ghost_of(case, point):
-    p = build_particles(case, with_normals=True)
-    b = p.position[p.kind == BOUNDARY]
-    k = np.argmin(np.linalg.norm(b - point, axis=1))
-    assert np.allclose(b[k], point)
-    return b[k] + 2 * p.normal[k]
+    """The ghost node (mirror through the interface point) of a boundary particle at ``point``,
+    by the engine's interface rule on the case's wetted surface."""
+    point = np.asarray(point, float)[None]
+    iface, _ = interface_points(wetted_facets(case), point, case.dp)
+    return (2 * iface - point)[0]
 
 
 WEDGE = {"name": "w", "dimension": 2, "resolution": {"dp": 0.02, "h_over_dp": 2.0},

@@ -16,22 +16,24 @@ def test_a_dbc_backend_has_no_mdbc_kernel_or_array():
     b = make_backend("cpu", case, build_particles(case), Features.from_case(case))
     assert "mdbc_ghost_density" not in b.kernels.names
     assert "boundary_continuity" in b.kernels.names
-    assert b.ghost is None and b.rho_wall is None
+    assert b.rho_wall is None and b.wall_sum is None
 
 
 def test_an_mdbc_backend_has_no_boundary_continuity_loop():
     case = tank_2d(dp=0.02, boundary="mdbc", end=0.01)
     b = make_backend("cpu", case, build_particles(case), Features.from_case(case))
     assert "boundary_continuity" not in b.kernels.names
-    assert b.ghost.shape == (2, b.nb) and b.rho_wall.shape == (b.nb,)
+    assert b.normal.shape == (2, b.nb) and b.rho_wall.shape == (b.nb,)
 
 
 def test_the_report_lists_the_features_and_the_variant(tmp_path):
     case = tank_2d(dp=0.02, boundary="dbc", end=0.01, density_diffusion={"scheme": "none"})
     Simulation(case, tmp_path).run(max_steps=2)
     report = json.loads((tmp_path / "report.json").read_text())
-    assert report["kernel_variant"] == "2d-dbc-none-float64"
+    assert report["kernel_variant"] == "2d-dbc-none-float64-in"
     assert "DBC" in report["features"] and not any("diffusion" in f for f in report["features"])
+    assert "inside-solid-count" in report["features"]
+    assert "no-penetration" not in report["features"]      # an mDBC feature
     assert report["compile_time_s"] >= 0 and report["run_time_s"] >= 0
 
 
