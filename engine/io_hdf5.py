@@ -10,8 +10,11 @@ Layout (format ``sph-service-result``, version 1; units in ``units`` attributes)
   1 fluid), ``id`` (particle id, stable through the run); mDBC runs add ``wall_pressure`` [Pa]
   for the boundary particles (the first ``n_boundary`` rows): the pressure on the wall surface
   at each particle's interface point, from the same ghost-node fit as its own density.
-- ``/probes/<name>``: attributes ``type``, ``units``, ``definition`` (JSON); datasets ``time`` [s]
-  and ``value``.
+- ``/probes/<name>``: attributes ``type``, ``units``, ``definition`` (JSON), ``status_codes``
+  (JSON: status code -> ``measured``, ``dry``, ``wall gap``) and, for wall-pressure probes,
+  ``method``, ``surface_point``, ``sample_point``, ``normal``, ``sampling``; datasets ``time``
+  [s], ``value`` (NaN where the sample is missing), ``status`` (uint8, why it is missing) and,
+  for time-averaged probes, ``raw`` (the instantaneous values).
 - ``/boundary`` (mDBC runs): ``id``, ``position``, ``normal`` (to the interface), ``ghost``.
 - ``/excluded``: ``id``, ``time``, ``reason``, ``position``, ``velocity``, ``density`` of the fluid
   particles taken out of the run.
@@ -79,9 +82,16 @@ def assemble_result(path: Path, meta: dict, frame_files: list[Path], probes: lis
             g.attrs["type"] = probe["type"]
             g.attrs["units"] = probe["units"]
             g.attrs["definition"] = json.dumps(probe["definition"])
+            g.attrs["status_codes"] = json.dumps(probe["status_codes"])
+            for key, value in probe.get("metadata", {}).items():
+                g.attrs[key] = value if isinstance(value, str) else json.dumps(value)
             g.create_dataset("time", data=np.asarray(probe["time"], np.float64)).attrs["units"] = "s"
             g.create_dataset("value", data=np.asarray(probe["value"], np.float64)).attrs["units"] = \
                 probe["units"]
+            g.create_dataset("status", data=np.asarray(probe["status"], np.uint8))
+            if "raw" in probe:
+                g.create_dataset("raw", data=np.asarray(probe["raw"], np.float64)).attrs[
+                    "units"] = probe["units"]
         eg = f.create_group("excluded")
         for name, values in excluded.items():
             eg.create_dataset(name, data=values)
@@ -99,7 +109,8 @@ def read_probes(path: Path) -> dict[str, dict]:
         check_format(f)
         for name, g in f["probes"].items():
             out[name] = {"type": g.attrs["type"], "units": g.attrs["units"],
-                         "time": g["time"][...], "value": g["value"][...]}
+                         "time": g["time"][...], "value": g["value"][...],
+                         "status": g["status"][...] if "status" in g else None}
     return out
 
 

@@ -1,7 +1,15 @@
-"""Probes sampled during a run: point pressure, water height, fluid kinetic energy.
+"""Probes sampled during a run: point pressure, wall pressure, water height, kinetic energy.
 
 - Pressure at a point: Shepard-normalised interpolation over fluid,
-  ``sum_j p_j W V_j / sum_j W V_j``, valid where ``sum_j W V_j >= 0.5`` (else no sample).
+  ``sum_j p_j W V_j / sum_j W V_j``, valid where ``sum_j W V_j >= 0.5``. Below that the sample
+  is missing, for a stated reason: ``wall gap`` where the point lies within 2h of a wetted wall
+  and some fluid is in reach (the fluid has not closed up to the wall there), ``dry`` otherwise.
+- Wall pressure (:mod:`engine.sensors`): with mDBC the interface pressure of the wall under the
+  sensor, wet where the fluid's kernel sum at the ghost nodes it reads reaches WALL_WET_SUM (a
+  wet flat wall gives 0.5-0.7 there, a film of one spacing about 0.3); with DBC the point
+  pressure above at the sensor moved h into the fluid. Sampled ``mean`` (the time average over
+  the probe interval, dry instants at 0 Pa, missing as ``dry`` when the sensor was dry for more
+  than half of it; the instantaneous value is kept as the raw series) or ``instant``.
 - Water height on a vertical line: the kernel-summed fluid volume ``s(z) = sum_j V_j W`` (1 inside
   the water, about 1/2 at a flat surface) is evaluated every dp/4 up the line from the bed; the
   surface is where ``s`` first falls below ``threshold`` above the water, linearly interpolated.
@@ -16,27 +24,34 @@ import math
 
 import numpy as np
 
-from engine.case import KineticEnergyProbe, PressureProbe, WaterHeightProbe
+from engine.geometry import surface_distance
+from engine.case import KineticEnergyProbe, PressureProbe, WallPressureProbe, WaterHeightProbe
+from engine.sensors import wall_sensors
 
 SHEPARD_MIN = 0.5
+WALL_WET_SUM = 0.25
 HEIGHT_THRESHOLD = 0.5
+
+# Status of a sample: measured, or why it is missing.
+MEASURED, DRY, WALL_GAP = 0, 1, 2
+STATUS = {MEASURED: "measured", DRY: "dry", WALL_GAP: "wall gap"}
 
 
 def write_probes_csv(f, records) -> None:
     """``probes.csv`` into the text file ``f``: one row per sampling time, one column per probe
-    (``<name>_<units>``, empty where it had no value). ``records``: dicts with ``name``,
-    ``units``, ``time`` and ``value``."""
+    (``<name>_<units>``, empty where it had no value or a missing one, NaN). ``records``: dicts
+    with ``name``, ``units``, ``time`` and ``value``."""
     times = sorted({t for rec in records for t in rec["time"]})
     lookup = [dict(zip(rec["time"], rec["value"])) for rec in records]
     w = csv.writer(f)
     w.writerow(["time_s"] + [f"{rec['name']}_{rec['units'].replace('/', '_per_')}"
                              for rec in records])
     for t in times:
-        w.writerow([repr(t)] + [repr(m[t]) if t in m else "" for m in lookup])
+        w.writerow([repr(t)] + [repr(m[t]) if t in m and m[t] == m[t] else "" for m in lookup])
 
 
 def probe_units(probe, dim: int) -> str:
-    if isinstance(probe, PressureProbe):
+    if isinstance(probe, (PressureProbe, WallPressureProbe)):
         return "Pa"
     if isinstance(probe, WaterHeightProbe):
         return "m"
@@ -77,33 +92,102 @@ def surface_from_profile(zs: np.ndarray, s: np.ndarray, threshold: float) -> flo
 class ProbeSampler:
     """Evaluates the case's probes on a backend's current state."""
 
-    def __init__(self, case, backend, facets):
+    def __init__(self, case, backend, particles):
         self.case, self.backend = case, backend
         dim, dp = case.dimension, case.dp
         lo, hi = case.domain_bounds()
-        self.lines = {}
+        facets = particles.facets
+        self.lines, self.near_wall = {}, {}
         for p in case.probes:
             if isinstance(p, WaterHeightProbe):
                 z0 = p.z_min if p.z_min is not None else bed_elevation(facets, p.position, lo[-1])
                 z1 = p.z_max if p.z_max is not None else hi[-1]
                 self.lines[p.name] = (z0, np.arange(z0, z1 + 0.25 * dp, 0.25 * dp))
+            elif isinstance(p, PressureProbe):
+                self.near_wall[p.name] = bool(
+                    surface_distance(facets, np.asarray([p.position], float))[0] < 2 * case.h)
         self.units = {p.name: probe_units(p, dim) for p in case.probes}
+        self.sensors = wall_sensors(case, particles)
+        self.sensor_index = {name: k for k, name in enumerate(self.sensors)}
+        self.wet_sum = WALL_WET_SUM if case.physics.boundary == "mdbc" else SHEPARD_MIN
+        self.averaged = any(isinstance(p, WallPressureProbe) and p.sampling == "mean"
+                            for p in case.probes)
+        if self.sensors:
+            s = list(self.sensors.values())
+            start = np.cumsum([0] + [len(w.ids) for w in s])
+            backend.set_sensors(np.concatenate([w.ids for w in s]),
+                                np.concatenate([w.weights for w in s]), start,
+                                [w.sample_point for w in s])
 
-    def sample(self) -> dict[str, float | None]:
-        """Value of every probe now; None where a pressure probe has too little fluid around."""
-        out: dict[str, float | None] = {}
+    def metadata(self, probe) -> dict:
+        """What the result file records of how a probe measures (beyond its definition)."""
+        if not isinstance(probe, WallPressureProbe):
+            return {}
+        s = self.sensors[probe.name]
+        if self.case.physics.boundary == "mdbc":
+            method = (f"mDBC interface pressure of {len(s.ids)} outer-layer wall particles, "
+                      f"weighted over the sensor's face (diameter {probe.diameter:g} m)")
+        else:
+            method = (f"DBC: fluid Shepard pressure at the sensor moved h = {self.case.h:.4g} m "
+                      "into the fluid along the wall normal (DualSPHysics practice)")
+        return {"method": method, "surface_point": s.point.tolist(),
+                "sample_point": s.sample_point.tolist(), "normal": s.normal.tolist(),
+                "sampling": probe.sampling}
+
+    def accumulate(self, dt: float) -> None:
+        """Add a step to the time averages of the ``mean`` wall sensors."""
+        if self.averaged:
+            if self.case.physics.boundary == "dbc":
+                self.backend.refresh_pressures()
+            self.backend.accumulate_sensors(dt, self.wet_sum)
+
+    def sample(self) -> dict[str, tuple]:
+        """``name -> (value, status, raw)`` of every probe now: value None where missing (status
+        says why), raw the instantaneous value of a time-averaged probe (else None)."""
+        out: dict[str, tuple] = {}
         if not self.case.probes:
             return out
-        if any(isinstance(p, PressureProbe) for p in self.case.probes):
-            self.backend.refresh_pressures()
+        b = self.backend
+        if any(isinstance(p, (PressureProbe, WallPressureProbe)) for p in self.case.probes):
+            b.refresh_pressures()
+        now = b.sensors_now() if self.sensors else None
+        means = b.sensor_means() if self.averaged else None
         for p in self.case.probes:
             if isinstance(p, PressureProbe):
-                sw, spw = self.backend.probe_point_sums(p.position)
-                out[p.name] = float(spw / sw) if sw >= SHEPARD_MIN else None
+                sw, spw = b.probe_point_sums(p.position)
+                if sw >= SHEPARD_MIN:
+                    out[p.name] = (float(spw / sw), MEASURED, None)
+                else:
+                    gap = self.near_wall[p.name] and sw > 0
+                    out[p.name] = (None, WALL_GAP if gap else DRY, None)
+            elif isinstance(p, WallPressureProbe):
+                out[p.name] = self._wall_sample(p, now, means)
             elif isinstance(p, WaterHeightProbe):
                 z0, zs = self.lines[p.name]
-                s = self.backend.probe_line(p.position, zs)
-                out[p.name] = surface_from_profile(zs, s, HEIGHT_THRESHOLD)
+                s = b.probe_line(p.position, zs)
+                out[p.name] = (surface_from_profile(zs, s, HEIGHT_THRESHOLD), MEASURED, None)
             elif isinstance(p, KineticEnergyProbe):
-                out[p.name] = self.backend.probe_kinetic_energy()
-        return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
+                out[p.name] = (b.probe_kinetic_energy(), MEASURED, None)
+        return {k: _finite(v) for k, v in out.items()}
+
+    def _wall_sample(self, probe, now, means):
+        k = self.sensor_index[probe.name]
+        pressure, wetness = now[k]
+        instant = float(pressure) if wetness >= self.wet_sum else None
+        if probe.sampling == "instant":
+            return instant, MEASURED if instant is not None else DRY, None
+        integral, wet_time, time = means[k]
+        if time <= 0:                          # the first sample: nothing to average yet
+            return instant, MEASURED if instant is not None else DRY, instant
+        if wet_time < 0.5 * time:
+            return None, DRY, instant
+        return float(integral / time), MEASURED, instant
+
+
+def _finite(sample):
+    value, status, raw = sample
+    if value is not None and not math.isfinite(value):
+        value = None
+    if raw is not None and not math.isfinite(raw):
+        raw = None
+    return value, status, raw

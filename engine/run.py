@@ -32,12 +32,15 @@ from engine.backends.features import Features
 from engine.case import Case, case_from_dict
 from engine.eos import tait_b
 from engine.geometry import BOUNDARY, FLUID, build_particles
-from engine.guards import RunGuards
+from engine.guards import RunGuards, run_warnings
 from engine.io_hdf5 import assemble_result, frame_file, write_frame_file
 from engine.io_vtk import write_pvd, write_vtp
-from engine.probes import ProbeSampler, write_probes_csv
+from engine.probes import STATUS, ProbeSampler, write_probes_csv
 
 REASONS = {RHO_OUT: "density", LEFT_DOMAIN: "domain"}
+# Report figures a resumed run carries on from its checkpoint.
+_CARRIED = ("dt_min", "dt_max", "excluded_by_reason", "inside_solid_max",
+            "inside_solid_depth_max", "mach_max", "probe_missing")
 
 
 @dataclass
@@ -87,6 +90,10 @@ class Report:
     frames: int = 0
     warnings: list = field(default_factory=list)
     energy_growth_max: float = 0.0     # largest rise of the energy guard, fraction of its scale
+    inside_solid_max: int = 0          # most fluid particles inside solids after any one step
+    inside_solid_depth_max: float = 0.0    # the deepest of them behind its wall [dp]
+    mach_max: float = 0.0              # largest |v|max / c0 of any step
+    probe_missing: dict = field(default_factory=dict)   # probe -> {reason: samples missing}
     resumed_from_step: int | None = None
     engine_version: str = __version__
 
@@ -122,7 +129,8 @@ class Simulation:
         self.dt_next = math.inf
         self.probe_index = 0
         self.frame_index = 0
-        self.series = {p.name: ([], []) for p in case.probes}
+        # Per probe: sample times, values (NaN where missing), status codes, raw values.
+        self.series = {p.name: ([], [], [], []) for p in case.probes}
         self.excluded: list[tuple] = []
         self.pvd: list[tuple[float, int, str]] = []
         self.last_frame_time = -math.inf
@@ -135,7 +143,7 @@ class Simulation:
         self.particles = build_particles(case, self.max_particles)
         self.backend = make_backend(self.backend_name, case, self.particles, self.features,
                                     self.threads)
-        self.sampler = ProbeSampler(case, self.backend, self.particles.facets)
+        self.sampler = ProbeSampler(case, self.backend, self.particles)
         self.dt_floor = case.guards.dt_floor_factor * case.h / case.c0
         self.guards = RunGuards(case, self.particles.n_fluid, self.backend.params.mass)
         r = self.report
@@ -169,7 +177,7 @@ class Simulation:
             out["density"] = np.array(host["density"], np.float64)
         if "pressure" in fields:
             out["pressure"] = np.array(press, np.float64)
-            if b.ghost is not None:
+            if b.rho_wall is not None:
                 out["wall_pressure"] = np.asarray(b.wall_pressures(), np.float64)
         for name, values in out.items():
             if values.dtype.kind == "f" and not np.isfinite(values).all():
@@ -200,7 +208,7 @@ class Simulation:
                       if n not in ("position", "wall_pressure")}
             if kind == BOUNDARY and "wall_pressure" in arrays:
                 fields["wall_pressure"] = arrays["wall_pressure"]
-            if kind == BOUNDARY and self.backend.ghost is not None:
+            if kind == BOUNDARY and self.particles.normal is not None:
                 normal = self.particles.normal
                 ids = arrays["id"][sel]
                 fields["normal"] = normal[ids]
@@ -211,15 +219,18 @@ class Simulation:
         write_pvd(vtk_dir, self.pvd)
 
     def _sample_probes(self):
-        values = self.sampler.sample()
-        for name, value in values.items():
-            if value is None:
-                continue
-            times, vals = self.series[name]
+        missing = self.report.probe_missing
+        for name, (value, status, raw) in self.sampler.sample().items():
+            times, values, codes, raws = self.series[name]
             times.append(self.t)
-            vals.append(value)
+            values.append(math.nan if value is None else value)
+            codes.append(status)
+            raws.append(math.nan if raw is None else raw)
+            if value is None:
+                reasons = missing.setdefault(name, {})
+                reasons[STATUS[status]] = reasons.get(STATUS[status], 0) + 1
             if self.cb.on_probe:
-                self.cb.on_probe(name, len(vals) - 1, self.t, value)
+                self.cb.on_probe(name, len(values) - 1, self.t, value)
         self.probe_index += 1
 
     # Checkpoints ----------------------------------------------------------------------------
@@ -227,8 +238,8 @@ class Simulation:
         return {"t": self.t, "step": self.step, "dt_next": self.dt_next,
                 "probe_index": self.probe_index, "frame_index": self.frame_index,
                 "nfa": self.backend.nfa, "series": self.series, "excluded": self.excluded,
-                "pvd": self.pvd, "last_frame_time": self.last_frame_time, "dt_min": self.report.dt_min, "dt_max": self.report.dt_max,
-                "excluded_by_reason": self.report.excluded_by_reason}
+                "pvd": self.pvd, "last_frame_time": self.last_frame_time,
+                "report": {k: getattr(self.report, k) for k in _CARRIED}}
 
     def write_checkpoint(self):
         folder = self.out / "checkpoint"
@@ -251,12 +262,12 @@ class Simulation:
         self.t, self.step, self.dt_next = host["t"], host["step"], host["dt_next"]
         self.probe_index, self.frame_index = host["probe_index"], host["frame_index"]
         self.backend.nfa = host["nfa"]
-        self.series = {k: (list(v[0]), list(v[1])) for k, v in host["series"].items()}
+        self.series = {k: tuple(list(s) for s in v) for k, v in host["series"].items()}
         self.excluded = [tuple(e) for e in host["excluded"]]
         self.pvd = [tuple(e) for e in host["pvd"]]
         self.last_frame_time = host["last_frame_time"]
-        self.report.dt_min, self.report.dt_max = host["dt_min"], host["dt_max"]
-        self.report.excluded_by_reason = host["excluded_by_reason"]
+        for k in _CARRIED:
+            setattr(self.report, k, host["report"][k])
         self.report.n_excluded = len(self.excluded)
         self.report.resumed_from_step = self.step
 
@@ -317,10 +328,13 @@ class Simulation:
                 break
             self.t += out.dt
             self.step += 1
+            self.sampler.accumulate(out.dt)
             self.dt_next = out.dt_next
             r.dt_min = out.dt if r.dt_min is None else min(r.dt_min, out.dt)
             r.dt_max = out.dt if r.dt_max is None else max(r.dt_max, out.dt)
             if out.flagged and not self._handle_flags():
+                break
+            if not self._account_step(out):
                 break
             every = case.guards.energy_check_every
             if every and self.step % every == 0 and not self._check_energy():
@@ -385,6 +399,24 @@ class Simulation:
             return False
         return True
 
+    def _account_step(self, out) -> bool:
+        """Mach number and fluid inside solids after a step; False when the run diverged."""
+        r = self.report
+        r.mach_max = max(r.mach_max, out.vel_max / self.case.c0)
+        if out.inside > r.inside_solid_max:
+            r.inside_solid_max = out.inside
+        if out.depth_max > 0:
+            r.inside_solid_depth_max = max(r.inside_solid_depth_max, out.depth_max / self.case.dp)
+        limit = self.case.guards.max_inside_fraction
+        if limit is None or out.inside <= limit * max(self.backend.nfa, 1):
+            return True
+        self._diverged(f"fluid inside solids: {out.inside} fluid particles "
+                       f"({100 * out.inside / self.backend.nfa:.3g} %) are more than "
+                       f"{self.case.guards.inside_depth:g} dp behind the interface of their "
+                       f"nearest wall (limit {100 * limit:g} %); the deepest is "
+                       f"{out.depth_max / self.case.dp:.3g} dp in")
+        return False
+
     def _check_energy(self) -> bool:
         b = self.backend
         failure = self.guards.energy(b.fluid_energy(self.guards))
@@ -435,10 +467,7 @@ class Simulation:
             return
         r.steps, r.t_reached = self.step, self.t
         r.energy_growth_max = self.guards.max_growth
-        if r.n_excluded:
-            reasons = ", ".join(f"{n} for {k}" for k, n in sorted(r.excluded_by_reason.items()))
-            r.warnings = [f"{r.n_excluded} fluid particles excluded ({reasons}); see "
-                          "/excluded in result.h5"]
+        r.warnings = run_warnings(self.case, r)
         if r.verdict in ("completed", "cancelled") and self.last_frame_time < self.t:
             self._write_frame()
         r.frames = self.frame_index
@@ -454,9 +483,14 @@ class Simulation:
     def _probe_records(self):
         out = []
         for p in self.case.probes:
-            times, values = self.series[p.name]
-            out.append({"name": p.name, "type": p.type, "units": self.sampler.units[p.name],
-                        "definition": p.model_dump(), "time": times, "value": values})
+            times, values, codes, raws = self.series[p.name]
+            record = {"name": p.name, "type": p.type, "units": self.sampler.units[p.name],
+                      "definition": p.model_dump(), "time": times, "value": values,
+                      "status": codes, "status_codes": STATUS,
+                      "metadata": self.sampler.metadata(p)}
+            if getattr(p, "sampling", None) == "mean":
+                record["raw"] = raws
+            out.append(record)
         return out
 
     def _write_result(self):

@@ -18,9 +18,18 @@ def peak(t: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
     return float(v[k]), float(t[k])
 
 
+def _measured(s: dict) -> dict:
+    """The series without its missing samples (None or NaN)."""
+    t = np.asarray(s["time"], float)
+    v = np.asarray([np.nan if x is None else x for x in s["value"]], float)
+    ok = np.isfinite(v)
+    return {**s, "time": t[ok], "value": v[ok]}
+
+
 def compare_series(series: list[dict]) -> dict:
-    """``series``: [{label, time, value}], the first is the base. Returns the common time base,
-    each series on it, and the statistics."""
+    """``series``: [{label, time, value}], the first is the base; missing samples are left out.
+    Returns the common time base, each series on it, and the statistics."""
+    series = [_measured(s) for s in series]
     base = series[0]
     tb, vb = np.asarray(base["time"], float), np.asarray(base["value"], float)
     lo = max([tb.min()] + [np.min(s["time"]) for s in series[1:] if len(s["time"])]) \

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from engine.case.base import AXES, TANK_FACES
-from engine.case.probes import PressureProbe, WaterHeightProbe
+from engine.case.probes import PressureProbe, WallPressureProbe, WaterHeightProbe
 from engine.case.shapes import PolygonShape, TankShape, shape_bounds, tank_outer_bounds
 
 if TYPE_CHECKING:
@@ -100,7 +100,7 @@ def consistency_errors(case: Case) -> list[InitErrorDetails]:
             shapes_ok = False
         shapes_ok = shapes_ok and ok
     for i, probe in enumerate(case.probes):
-        if isinstance(probe, PressureProbe):
+        if isinstance(probe, (PressureProbe, WallPressureProbe)):
             _check_vector(errors, ("probes", i, "position"), probe.position, dim)
         elif isinstance(probe, WaterHeightProbe):
             _check_vector(errors, ("probes", i, "position"), probe.position, dim - 1,
@@ -170,8 +170,8 @@ def _placement_errors(case: Case) -> list[InitErrorDetails]:
                 if not isinstance(s, TankShape) and _inside(lo, hi, s.min, s.max, tol):
                     errors.append(_err(("geometry", "fluid", i), "lies entirely inside a solid"))
     for i, probe in enumerate(case.probes):
-        if isinstance(probe, PressureProbe) and not _inside(probe.position, probe.position,
-                                                            dlo, dhi, tol):
+        if isinstance(probe, (PressureProbe, WallPressureProbe)) and not _inside(
+                probe.position, probe.position, dlo, dhi, tol):
             errors.append(_err(("probes", i, "position"), "lies outside the domain",
                                probe.position))
         if isinstance(probe, WaterHeightProbe) and not _inside(

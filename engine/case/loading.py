@@ -22,9 +22,13 @@ def _loc_to_field(loc) -> str:
     return out or "case"
 
 
+# Discriminator tags pydantic puts in error locations (``probes.0.pressure.position``): a user
+# wrote ``probes[0].position``.
+_TAGS = ("box", "polygon", "tank", "pressure", "water_height", "kinetic_energy", "wall_pressure")
+
+
 def _friendly(err: dict) -> dict[str, str]:
-    loc = tuple(p for p in err["loc"] if p not in ("box", "polygon", "tank", "pressure",
-                                                   "water_height", "kinetic_energy"))
+    loc = tuple(p for p in err["loc"] if p not in _TAGS)
     msg = err["msg"]
     kind = err["type"]
     if kind == "extra_forbidden":

@@ -8,17 +8,20 @@ from pydantic import Field
 
 from engine.case.base import StrictModel, Vector
 
+ProbeName = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+
+
 class PressureProbe(StrictModel):
     """Shepard-normalised pressure of the fluid at a point."""
     type: Literal["pressure"] = "pressure"
-    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = ProbeName
     position: Vector = Field(description="Point (x, z) or (x, y, z) [m].")
 
 
 class WaterHeightProbe(StrictModel):
     """Free-surface elevation along a vertical line, from the kernel-summed fluid volume."""
     type: Literal["water_height"] = "water_height"
-    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = ProbeName
     position: Vector = Field(description="Horizontal position: (x) in 2D, (x, y) in 3D [m].")
     z_min: float | None = Field(None, description="Bottom of the search line [m]; default the "
                                                   "domain bottom.")
@@ -29,9 +32,30 @@ class WaterHeightProbe(StrictModel):
 class KineticEnergyProbe(StrictModel):
     """Total kinetic energy of the fluid (per metre of width in 2D)."""
     type: Literal["kinetic_energy"] = "kinetic_energy"
-    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = ProbeName
 
 
-Probe = Annotated[Union[PressureProbe, WaterHeightProbe, KineticEnergyProbe],
+class WallPressureProbe(StrictModel):
+    """Pressure on a solid's surface, where a physical sensor sits (docs/validation.md).
+
+    With mDBC it reads the wall itself: the pressure at the interface points of the wall's
+    outer layer (the ghost-node fit of Eqs. 9-12 read on the surface), averaged over the
+    sensor's face and linearly interpolated across one spacing at its rim; with DBC, which has
+    no pressure on the surface, it reads the fluid (Shepard) at the sensor moved h into the
+    fluid along the wall's normal, as DualSPHysics does, and says so in the result."""
+    type: Literal["wall_pressure"] = "wall_pressure"
+    name: str = ProbeName
+    position: Vector = Field(description="The sensor's centre on a solid's wetted surface "
+                                         "[m]; within dp/2 of it (it is projected onto it).")
+    diameter: float = Field(0.0, ge=0, description="Sensor diameter [m] (the face it averages "
+                                                   "over); 0: a point. Default 0.")
+    sampling: Literal["mean", "instant"] = Field(
+        "mean", description="mean: each sample is the time average over the probe interval "
+                            "ending at it (a sensor's integration time; dry instants count as "
+                            "0 Pa), and the instantaneous values are kept as the raw series; "
+                            "instant: the value at the sample time. Default mean.")
+
+
+Probe = Annotated[Union[PressureProbe, WaterHeightProbe, KineticEnergyProbe, WallPressureProbe],
                   Field(discriminator="type")]
 

@@ -21,5 +21,5 @@ time:
   probe_interval: 0.002
 probes:
   - {type: water_height, name: h_column, position: [0.01]}
-  - {type: pressure, name: p_back_wall, position: [0.002, 0.01]}
+  - {type: wall_pressure, name: p_back_wall, position: [0.0, 0.01]}
   - {type: kinetic_energy, name: kinetic_energy}

@@ -2,8 +2,8 @@
 name: spheric_test10_sloshing
 description: >
   2D sloshing tank of SPHERIC benchmark test 10: closed tank 0.9 m x 0.508 m, water depth
-  0.093 m, sensor 1 on the left wall at the still-water level (sampled 3.9 mm inside the water,
-  as DualSPHysics does). The tank is at rest here; its roll motion (reference spheric_test10)
+  0.093 m, sensor 1 on the left wall at the still-water level (a wall_pressure probe on the
+  wall itself). The tank is at rest here; its roll motion (reference spheric_test10)
   arrives with moving boundaries.
 dimension: 2
 resolution:
@@ -23,6 +23,6 @@ time:
   output_interval: 0.05
   probe_interval: 0.001
 probes:
-  - {type: pressure, name: sensor1, position: [-0.4461, 0.093]}
+  - {type: wall_pressure, name: sensor1, position: [-0.45, 0.093]}
   - {type: water_height, name: h_left, position: [-0.40]}
   - {type: kinetic_energy, name: kinetic_energy}

@@ -109,8 +109,10 @@ def _probe_series(services, job) -> dict:
     """Probe series: from result.h5 once written, else what the stream has published."""
     result = _folder(services, job) / "result.h5"
     if job.status in TERMINAL and result.exists():
+        # A missing sample (NaN in the file) is null here, as in the live stream.
         return {k: {"type": v["type"], "units": v["units"], "time": v["time"].tolist(),
-                    "value": v["value"].tolist()} for k, v in read_probes(result).items()}
+                    "value": [x if x == x else None for x in v["value"].tolist()]}
+                for k, v in read_probes(result).items()}
     from engine.case import case_from_dict
     from engine.probes import probe_units
     case = case_from_dict(job.case)

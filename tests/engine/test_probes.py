@@ -1,5 +1,7 @@
 """Probes against the hydrostatic column: pressure rho g (H - z), water height H."""
 
+import json
+
 import h5py
 import numpy as np
 import pytest
@@ -60,9 +62,28 @@ def test_probe_series_are_in_the_csv_too(still_tank):
     assert float(rows[1].split(",")[1]) == first
 
 
-def test_pressure_probe_reports_no_value_outside_the_water(tmp_path):
-    probes = [{"type": "pressure", "name": "dry", "position": [0.3, 0.45]}]
+def test_pressure_probe_reports_missing_samples_with_a_reason(tmp_path):
+    # Above the water, and on the side wall's surface at mid-depth (where a user would put a
+    # sensor, and where the fluid's first layer sits dp/2 away: sum V W = 0.497 there): both
+    # have too little fluid around for a Shepard value (sum V W < 0.5), one for want of water
+    # ("dry"), the other in the fluid-wall gap ("wall gap": the samples where the first fluid
+    # layer, breathing, is across the 0.5 line). Every sample is recorded: a missing one as NaN with its
+    # status, counted in the report, blank in probes.csv.
+    probes = [{"type": "pressure", "name": "dry", "position": [0.3, 0.45]},
+              {"type": "pressure", "name": "gap", "position": [0.0, 0.15]}]
     case = tank_2d(dp=0.02, depth=H, end=0.02, probes=probes)
-    Simulation(case, tmp_path).run()
+    report = Simulation(case, tmp_path).run()
     with h5py.File(tmp_path / "result.h5") as f:
-        assert len(f["probes/dry/value"]) == 0   # no sample rather than a zero
+        codes = json.loads(f["probes/dry"].attrs["status_codes"])
+        for name, reason in (("dry", "dry"), ("gap", "wall gap")):
+            g = f[f"probes/{name}"]
+            status, value = g["status"][...], g["value"][...]
+            missing = status != 0
+            assert len(status) == len(g["time"]) == 21
+            assert np.array_equal(np.isnan(value), missing)
+            assert report.probe_missing[name] == {reason: int(missing.sum())}
+            assert missing.sum() > 0
+            assert {codes[str(s)] for s in status[missing]} == {reason}
+        assert missing[0]
+    row = (tmp_path / "probes.csv").read_text().splitlines()[1].split(",")
+    assert row[1:] == ["", ""]

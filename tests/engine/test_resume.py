@@ -33,4 +33,4 @@ def test_resume_reproduces_an_uninterrupted_run_bitwise(tmp_path):
         assert np.array_equal(state_a[k], state_b[k]), k
     for k in probes_a:
         assert np.array_equal(probes_a[k][0], probes_b[k][0])
-        assert np.array_equal(probes_a[k][1], probes_b[k][1])
+        assert np.array_equal(probes_a[k][1], probes_b[k][1], equal_nan=True)

@@ -21,12 +21,17 @@ CASES = Path(__file__).resolve().parents[2] / "bench" / "stability"
 
 
 def _finite(result: Path) -> bool:
+    """Every float dataset finite, but probe values where their status says missing (NaN
+    there is the record of a missing sample, not a blown-up one)."""
     ok = True
 
     def check(name, obj):
         nonlocal ok
         if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f":
-            ok &= bool(np.isfinite(obj[...]).all())
+            values = obj[...]
+            if name.startswith("probes/") and name.rsplit("/", 1)[1] in ("value", "raw"):
+                values = values[obj.parent["status"][...] == 0]
+            ok &= bool(np.isfinite(values).all())
     with h5py.File(result) as f:
         f.visititems(check)
     return ok
