@@ -10,7 +10,7 @@ from engine.presets import preset_dict
 
 
 def tank_2d(dp=0.02, depth=0.3, width=0.6, height=0.5, boundary="dbc", end=1.0, probes=(),
-            **physics) -> Case:
+            sound_speed=None, **physics) -> Case:
     """Still water in a closed-bottom 2D tank."""
     data = {
         "name": "tank2d", "dimension": 2,
@@ -22,6 +22,8 @@ def tank_2d(dp=0.02, depth=0.3, width=0.6, height=0.5, boundary="dbc", end=1.0, 
         "time": {"end": end, "output_interval": end / 2, "probe_interval": end / 20},
         "probes": list(probes),
     }
+    if sound_speed:
+        data["fluid"] = {"sound_speed": sound_speed}
     return case_from_dict(data)
 
 

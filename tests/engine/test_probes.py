@@ -11,6 +11,7 @@ from tests.engine.cases import tank_2d
 
 H = 0.3
 RHO_G = 1000.0 * 9.81
+WALL_Z = (0.05, 0.15, 0.25)
 
 
 @pytest.fixture(scope="module")
@@ -87,3 +88,29 @@ def test_pressure_probe_reports_missing_samples_with_a_reason(tmp_path):
         assert missing[0]
     row = (tmp_path / "probes.csv").read_text().splitlines()[1].split(",")
     assert row[1:] == ["", ""]
+
+
+def test_wall_pressure_probe_reads_hydrostatics_on_the_wall_within_1_percent(tmp_path):
+    # Sensors on the side wall itself (x = 0) and a 5 cm sensor on the bed, mDBC's interface
+    # pressure averaged over each probe interval, against rho g (H - z) at the sensor: the
+    # mean over the second half of 2 s (after the acoustic start-up has rung down) within 1 %
+    # of rho g H. At coefsound 20: at coefsound 10 the weakly compressible column's own
+    # pressure, which the sensors reproduce (the fluid's Shepard probe beside them reads the
+    # same to 0.1 %), is 1.7 % of rho g H above hydrostatics at the bed, an error of weak
+    # compressibility that falls as 1/coefsound^2 (docs/validation.md, "Wall pressure").
+    probes = [{"type": "wall_pressure", "name": f"w{k}", "position": [0.0, z]}
+              for k, z in enumerate(WALL_Z)]
+    probes += [{"type": "wall_pressure", "name": "bed", "position": [0.3, 0.0],
+                "diameter": 0.05}]
+    case = tank_2d(dp=0.02, depth=H, boundary="mdbc", end=2.0, probes=probes,
+                   sound_speed={"coefsound": 20.0})
+    Simulation(case, tmp_path).run()
+    with h5py.File(tmp_path / "result.h5") as f:
+        for name, z in [(f"w{k}", z) for k, z in enumerate(WALL_Z)] + [("bed", 0.0)]:
+            g = f[f"probes/{name}"]
+            assert g.attrs["units"] == "Pa" and "mDBC interface pressure" in g.attrs["method"]
+            t, p, raw = g["time"][...], g["value"][...], g["raw"][...]
+            late = t > 1.0
+            assert np.all(g["status"][...][late] == 0)
+            assert abs(p[late].mean() - RHO_G * (H - z)) < 0.01 * RHO_G * H, name
+            assert np.all(np.isfinite(raw[late]))
