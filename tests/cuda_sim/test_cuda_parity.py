@@ -108,22 +108,32 @@ def test_the_device_sort_builds_the_cpu_cell_table():
     assert sorted(ids_gpu[nb:nb + nf]) == sorted(ids_cpu[nb:nb + nf])
 
 
-def test_a_run_on_the_cuda_backend_matches_the_cpu_run(tmp_path):
-    case = _case("2d-mdbc-fourtakas-float64")
+@pytest.mark.parametrize("boundary", ["mdbc", "dbc"])
+def test_a_run_on_the_cuda_backend_matches_the_cpu_run(tmp_path, boundary):
+    # Every probe kind; the wall sensors time-averaged on the device (the step's integrals
+    # never leave it) and instantaneous, mDBC's from the wall and DBC's moved into the fluid.
+    case = _case(f"2d-{boundary}-fourtakas-float64")
     case = case_from_dict(apply_overrides(case.model_dump(), {
         "probes": [{"type": "pressure", "name": "bed", "position": [0.1, 0.02]},
                    {"type": "water_height", "name": "level", "position": [0.1]},
-                   {"type": "kinetic_energy", "name": "ke"}],
-        "time": {"end": 1.0, "probe_interval": 1e-4, "output_interval": 1e-3}}))
+                   {"type": "kinetic_energy", "name": "ke"},
+                   {"type": "wall_pressure", "name": "wall", "position": [0.1, 0.0],
+                    "diameter": 0.03},
+                   {"type": "wall_pressure", "name": "side", "position": [0.0, 0.05],
+                    "sampling": "instant"}],
+        "time": {"end": 1.0, "probe_interval": 2e-4, "output_interval": 1e-3}}))
     reports = {b: Simulation(case, tmp_path / b, b).run(max_steps=4) for b in ("cpu", "cuda")}
     assert reports["cuda"].backend == "cuda" and reports["cuda"].verdict == "completed"
     assert reports["cuda"].steps == reports["cpu"].steps == 4
     with h5py.File(tmp_path / "cpu" / "result.h5") as fc, \
             h5py.File(tmp_path / "cuda" / "result.h5") as fg:
-        for name in ("bed", "level", "ke"):
+        for name in ("bed", "level", "ke", "wall", "side"):
             vc, vg = fc[f"probes/{name}/value"][...], fg[f"probes/{name}/value"][...]
             assert len(vc) == len(vg) > 1
-            assert np.allclose(vc, vg, rtol=1e-9, atol=1e-12), name
+            assert np.allclose(vc, vg, rtol=1e-9, atol=1e-12, equal_nan=True), name
+            assert np.isfinite(vc[1:]).all(), name
+        assert np.allclose(fc["probes/wall/raw"][...], fg["probes/wall/raw"][...], rtol=1e-9,
+                           equal_nan=True)
         assert set(fg["frames"]) == set(fc["frames"])
 
 
@@ -144,7 +154,6 @@ def test_guards_work_on_the_gpu(tmp_path):
 def test_a_dbc_gpu_backend_has_no_mdbc_kernel_or_array():
     gpu = _backend(_case("2d-dbc-fourtakas-float64"), "cuda")
     assert "mdbc_ghost_density" not in gpu.kernels.names and gpu.rho_wall is None
-    assert gpu.rho_wall is None
     gpu = _backend(_case("2d-mdbc-fourtakas-float64"), "cuda")
     assert "boundary_continuity" not in gpu.kernels.names
 
