@@ -33,11 +33,13 @@ from engine.geometry.regions import TOL, Region
 from engine.kernels import wendland_alpha, wendland_grad_coef
 
 BAND = 4.0          # spacings from a non-fitting wall within which the fluid is packed
-ITERATIONS = 600
+ITERATIONS = 400
 STEP = 0.1          # largest move of a particle per iteration [dp]
 HELD_SUM = 0.8      # kernel sum below which a particle is taken to be near a free surface
 CONVERGED = 1e-3    # mean residual acceleration over |g| at which packing stops
+PLATEAU = 60        # iterations without a 1 % fall in the residual after which it stops
 MOMENTUM = 0.9
+SKIN = 0.5          # dp: margin of the neighbour lists, rebuilt after a move of half of it
 
 
 def unfitted(facets: Facets, origin: np.ndarray, dp: float) -> np.ndarray:
@@ -63,53 +65,79 @@ def hydrostatic(case: Case, depth: np.ndarray):
     return rho, tait_pressure(rho, b, 1.0 / case.fluid.rho0)
 
 
-def _residual(case, pos, surf, fixed, fixed_surf, band, tree_fixed):
-    """Acceleration of the band particles under the hydrostatic pressure field (Eq. 5, no
+class _Pairs:
+    """Neighbour pairs of the band particles within 2h + SKIN dp (with the held particles and
+    among themselves), rebuilt once a band particle has moved SKIN/2 since the last build."""
+
+    def __init__(self, case, fixed, fixed_surf):
+        self.case, self.fixed, self.fixed_surf = case, fixed, fixed_surf
+        self.tree_fixed = cKDTree(fixed)
+        self.reach = 2 * case.h + SKIN * case.dp
+        self.built_at = None
+
+    def update(self, x):
+        if self.built_at is not None and np.max(
+                np.linalg.norm(x - self.built_at, axis=1)) < 0.5 * SKIN * self.case.dp:
+            return
+        tree = cKDTree(x)
+        held = tree.sparse_distance_matrix(self.tree_fixed, self.reach, output_type="ndarray")
+        own = tree.sparse_distance_matrix(tree, self.reach, output_type="ndarray")
+        own = own[own["i"] != own["j"]]
+        self.held = (held["i"], held["j"])
+        self.own = (own["i"], own["j"])
+        self.built_at = x.copy()
+
+
+def _residual(case, x, surf, pairs: _Pairs):
+    """Acceleration of the band particles ``x`` under the hydrostatic pressure field (Eq. 5, no
     viscosity: the water is at rest) and gravity, and their kernel sums."""
     dim, h = case.dimension, case.h
     mass = case.fluid.rho0 * case.dp ** dim
     alpha, grad = wendland_alpha(dim, h), wendland_grad_coef(dim, h)
-    g = np.asarray(case.gravity_vector, float)
-    x = pos[band]
-    rho_i, p_i = hydrostatic(case, surf[band] - x[:, -1])
-    acc = np.tile(g, (len(x), 1))
+    rho_i, p_i = hydrostatic(case, surf - x[:, -1])
+    acc = np.tile(np.asarray(case.gravity_vector, float), (len(x), 1))
     ksum = mass / rho_i * alpha
-    for pts, surfaces, own in ((fixed, fixed_surf, False), (x, surf[band], True)):
-        tree = tree_fixed if not own else cKDTree(x)
-        pairs = cKDTree(x).sparse_distance_matrix(tree, 2 * h, output_type="ndarray")
-        i, j = pairs["i"], pairs["j"]
-        if own:
-            i, j = i[i != j], j[i != j]
+    for (i, j), pts, surfaces in ((pairs.held, pairs.fixed, pairs.fixed_surf),
+                                  (pairs.own, x, surf)):
         r = x[i] - pts[j]
         q = np.sqrt(np.einsum("kd,kd->k", r, r)) / h
+        inside = q < 2.0
+        i, j, r, q = i[inside], j[inside], r[inside], q[inside]
         rho_j, p_j = hydrostatic(case, surfaces[j] - pts[j, -1])
         t = 1.0 - 0.5 * q
         s = -mass * (p_i[i] + p_j) / (rho_i[i] * rho_j) * grad * t ** 3
-        np.add.at(acc, i, s[:, None] * r)
-        np.add.at(ksum, i, mass / rho_j * alpha * t ** 4 * (2 * q + 1))
+        for d in range(dim):
+            acc[:, d] += np.bincount(i, s * r[:, d], minlength=len(x))
+        ksum += np.bincount(i, mass / rho_j * alpha * t ** 4 * (2 * q + 1), minlength=len(x))
     return acc, ksum
 
 
-def _hold_in_contact(vec, x, near: Facets, dp: float):
-    """Remove the part of ``vec`` (a residual, or a step) that pushes a particle into a wall it
-    touches (dp/2 off it, within 2 % of dp), for every wall it touches (a particle in a corner
-    touches two): the walls hold it there, as the run's no-penetration does."""
+def _contacts(x, near: Facets, dp: float):
+    """Particles touching a wall (dp/2 off it, within 2 % of dp) and, for each wall they touch,
+    the unit vectors out of it: ``(rows, outward (k, m, dim), touching (k, m))``."""
     reach = (0.5 + 0.02) * dp
-    touching = np.nonzero(surface_distance(near, x) < reach)[0]
-    if len(touching) == 0:
-        return
-    p = x[touching]
-    feet = near.foot_points(p)
-    offset = p[:, None, :] - feet
+    rows = np.nonzero(surface_distance(near, x) < reach)[0]
+    offset = x[rows][:, None, :] - near.foot_points(x[rows])
     dist = np.linalg.norm(offset, axis=2)
-    v = vec[touching]
+    touching = dist < reach
+    out = offset / np.where(dist > 0, dist, 1.0)[..., None]
+    return rows, out, touching
+
+
+def _hold_in_contact(vec, contacts):
+    """Remove the part of ``vec`` (a residual, or a step) that pushes a particle into a wall it
+    touches, for every wall it touches (a particle in a corner touches two): the walls hold it
+    there, as the run's no-penetration does."""
+    rows, out, touching = contacts
+    if len(rows) == 0:
+        return
+    v = vec[rows]
     for _ in range(2):                 # two passes settle a corner of two walls
-        for m in range(len(near)):
-            on = dist[:, m] < reach
-            out = offset[on, m] / dist[on, m][:, None]
-            push = np.minimum(np.einsum("kd,kd->k", v[on], out), 0.0)
-            v[on] -= push[:, None] * out
-    vec[touching] = v
+        for m in range(out.shape[1]):
+            on = touching[:, m]
+            push = np.minimum(np.einsum("kd,kd->k", v[on], out[on, m]), 0.0)
+            v[on] -= push[:, None] * out[on, m]
+    vec[rows] = v
 
 
 def _clear(trial, regions, dp):
@@ -123,26 +151,32 @@ def pack(case: Case, fluid: np.ndarray, surface: np.ndarray, bpos: np.ndarray,
          bsurface: np.ndarray, regions: list[Region], near: Facets) -> np.ndarray:
     """``fluid`` positions with the particles within BAND dp of the facets ``near`` packed
     (see the module docstring); ``surface`` is the free-surface height above each fluid point,
-    ``bsurface`` the one the walls' particles take their hydrostatic pressure from."""
+    ``bsurface`` the one the walls' particles take their hydrostatic pressure from. Stops when
+    the mean residual is below CONVERGED |g| or has not fallen by 1 % in PLATEAU iterations."""
     if len(near) == 0 or len(fluid) == 0:
         return fluid
-    dp = case.dp
+    dp, g = case.dp, case.gravity_magnitude
     band = np.nonzero(surface_distance(near, fluid) < BAND * dp)[0]
     if len(band) == 0:
         return fluid
-    pos = fluid.copy()
     others = np.setdiff1d(np.arange(len(fluid)), band)
-    fixed = np.concatenate([bpos, fluid[others]])
-    fixed_surf = np.concatenate([bsurface, surface[others]])
-    tree_fixed = cKDTree(fixed)
-    g = case.gravity_magnitude
+    pairs = _Pairs(case, np.concatenate([bpos, fluid[others]]),
+                   np.concatenate([bsurface, surface[others]]))
+    x, surf = fluid[band].copy(), surface[band]
     gain = STEP * dp / g          # a residual of |g| moves a particle by STEP dp
-    velocity = np.zeros((len(band), case.dimension))
+    velocity = np.zeros_like(x)
+    best, since = np.inf, 0
     for _ in range(ITERATIONS):
-        acc, ksum = _residual(case, pos, surface, fixed, fixed_surf, band, tree_fixed)
+        pairs.update(x)
+        contacts = _contacts(x, near, dp)
+        acc, ksum = _residual(case, x, surf, pairs)
         acc[ksum < HELD_SUM] = 0.0
-        _hold_in_contact(acc, pos[band], near, dp)
-        if np.mean(np.linalg.norm(acc, axis=1)) < CONVERGED * g:
+        _hold_in_contact(acc, contacts)
+        residual = np.mean(np.linalg.norm(acc, axis=1))
+        if residual < CONVERGED * g:
+            break
+        best, since = (residual, 0) if residual < 0.99 * best else (best, since + 1)
+        if since >= PLATEAU:
             break
         # Heavy-ball iterations (momentum MOMENTUM): the residual near the wall is stiff along
         # the normal and soft along it, where plain descent would crawl.
@@ -150,10 +184,12 @@ def pack(case: Case, fluid: np.ndarray, surface: np.ndarray, bpos: np.ndarray,
         size = np.linalg.norm(velocity, axis=1)
         big = size > STEP * dp
         velocity[big] *= (STEP * dp / size[big])[:, None]
-        _hold_in_contact(velocity, pos[band], near, dp)
-        trial = pos[band] + velocity
+        _hold_in_contact(velocity, contacts)
+        trial = x + velocity
         stuck = ~_clear(trial, regions, dp)
         velocity[stuck] = 0.0
-        trial[stuck] = pos[band[stuck]]
-        pos[band] = trial
-    return pos
+        trial[stuck] = x[stuck]
+        x = trial
+    out = fluid.copy()
+    out[band] = x
+    return out
