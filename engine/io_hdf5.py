@@ -7,7 +7,9 @@ Layout (format ``sph-service-result``, version 1; units in ``units`` attributes)
   ``message``, ``dimension``, ``axes`` (``"x,z"`` or ``"x,y,z"``).
 - ``/frames/NNNNNN``: attributes ``time`` [s], ``step``; datasets ``position`` (n, dim) [m],
   ``velocity`` (n, dim) [m/s], ``density`` [kg/m^3], ``pressure`` [Pa], ``kind`` (0 boundary,
-  1 fluid), ``id`` (particle id, stable through the run); mDBC runs add ``wall_pressure`` [Pa]
+  1 fluid), ``id`` (particle id, stable through the run); runs with moving solids add
+  ``normal`` for the boundary particles (the first ``n_boundary`` rows), turned with them; mDBC
+  runs add ``wall_pressure`` [Pa]
   for the boundary particles (the first ``n_boundary`` rows): the pressure on the wall surface
   at each particle's interface point, from the same ghost-node fit as its own density.
 - ``/probes/<name>``: attributes ``type``, ``units``, ``definition`` (JSON), ``status_codes``
@@ -36,7 +38,7 @@ import numpy as np
 FORMAT_NAME = "sph-service-result"
 FORMAT_VERSION = 1
 FRAME_UNITS = {"position": "m", "velocity": "m/s", "density": "kg/m^3", "pressure": "Pa",
-               "wall_pressure": "Pa", "kind": "", "id": ""}
+               "wall_pressure": "Pa", "normal": "m", "kind": "", "id": ""}
 
 
 def frame_name(index: int) -> str:

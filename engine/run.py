@@ -170,6 +170,8 @@ class Simulation:
         kind = np.full(len(host["id"]), FLUID, np.uint8)
         kind[:b.nb] = BOUNDARY
         out = {"position": np.array(host["position"]), "kind": kind, "id": np.array(host["id"])}
+        if b.motions is not None:        # moving walls' normals turn with them
+            out["normal"] = b.boundary_normals()
         fields = self.case.output.fields
         if "velocity" in fields:
             out["velocity"] = np.array(host["velocity"], np.float64)
@@ -205,14 +207,14 @@ class Simulation:
         for part, (kind, label) in enumerate(((FLUID, "fluid"), (BOUNDARY, "boundary"))):
             sel = arrays["kind"] == kind
             fields = {n: v[sel] for n, v in arrays.items()
-                      if n not in ("position", "wall_pressure")}
+                      if n not in ("position", "wall_pressure", "normal")}
             if kind == BOUNDARY and "wall_pressure" in arrays:
                 fields["wall_pressure"] = arrays["wall_pressure"]
             if kind == BOUNDARY and self.particles.normal is not None:
-                normal = self.particles.normal
-                ids = arrays["id"][sel]
-                fields["normal"] = normal[ids]
-                fields["ghost"] = self.particles.position[ids] + 2.0 * normal[ids]
+                normal = arrays["normal"] if "normal" in arrays else \
+                    self.particles.normal[arrays["id"][sel]]
+                fields["normal"] = normal
+                fields["ghost"] = arrays["position"][sel] + 2.0 * normal
             name = f"{label}_{k:06d}.vtp"
             write_vtp(vtk_dir / name, arrays["position"][sel], fields)
             self.pvd.append((self.t, part, name))
@@ -313,13 +315,16 @@ class Simulation:
         last_progress = last_ckpt = time.perf_counter()
         steps_at_start, t_start, run_t0 = self.step, self.t, None
         stop_step = self.step + self.max_steps if self.max_steps else None
-        if case.guards.energy_check_every:
+        # Moving walls do work on the fluid: its energy may rise, so the energy guard (which
+        # holds the fluid to "no source") is off for them.
+        every = 0 if self.features.moving else case.guards.energy_check_every
+        if every:
             self._check_energy()     # the baseline: energy may only fall from here
         while self.t < t_end * (1 - 1e-12) and self.step != stop_step:
             if self.cb.should_stop and self.cb.should_stop():
                 r.verdict, r.message = "cancelled", f"cancelled at t = {self.t:.6g} s"
                 break
-            out = b.step(self.dt_next, self.dt_floor)
+            out = b.step(self.dt_next, self.dt_floor, self.t)
             if run_t0 is None:  # the first step includes the kernels' compilation
                 r.compile_time_s = time.perf_counter() - wall0 - r.setup_time_s
                 run_t0 = time.perf_counter()
@@ -336,7 +341,6 @@ class Simulation:
                 break
             if not self._account_step(out):
                 break
-            every = case.guards.energy_check_every
             if every and self.step % every == 0 and not self._check_energy():
                 break
             if self.t >= next_probe - 1e-12 * t_end:

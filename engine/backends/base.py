@@ -14,8 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.backends.features import Features, make_params
+from engine.motion import SolidMotions
 from engine.neighbours import compute_keys, counting_sort, make_grid, permute, permute_rows
 from engine.timestep import variable_dt
+
+
+# Arrays with a value per boundary particle in its row: permuted by every boundary sort.
+BOUNDARY_ARRAYS = ("pos", "vel", "rho", "ids", "keys", "normal", "rho_wall", "wall_sum",
+                   "ref_pos", "ref_normal", "bsolid")
 
 
 @dataclass
@@ -45,14 +51,21 @@ class Backend:
         self.grid = make_grid(lo, hi, case.h, self.dim)
         self.params = make_params(case, self.grid)
         self.cfl = case.physics.cfl
+        self.motions = SolidMotions(case, particles.position[:self.nb],
+                                    particles.solid[:self.nb]) if features.moving else None
+        self.wall_speed = 0.0
 
     def _dt(self, stats) -> float:
         acc_max, vel_max, visc_max = stats
         prm = self.params
-        return variable_dt(self.cfl, prm.h, prm.c0, acc_max, vel_max, visc_max)
+        return variable_dt(self.cfl, prm.h, prm.c0, acc_max, max(vel_max, self.wall_speed),
+                           visc_max)
 
-    def step(self, dt_limit: float, dt_floor: float) -> StepOutcome:
-        """One symplectic step (predictor at n, corrector at n+1/2), ``equations.md``."""
+    def step(self, dt_limit: float, dt_floor: float, t: float = 0.0) -> StepOutcome:
+        """One symplectic step from time ``t`` (predictor at n, corrector at n+1/2,
+        ``equations.md``); moving walls are at their poses for t, t + dt/2 and t + dt."""
+        if self.motions is not None:
+            self.sort_boundary()
         self.sort_fluid()
         if self.features.boundary == "mdbc":
             self.boundary_correction()
@@ -61,9 +74,18 @@ class Backend:
         if not (dt >= dt_floor) or not math.isfinite(dt):
             return StepOutcome(dt, dt_limit, 0, True, stats[0], stats[1])
         self.predict(dt)
+        self.place_walls(t + 0.5 * dt)
         dt_next = self._dt(self.compute_forces())
         flagged, inside, depth_max = self.correct(dt)
+        self.place_walls(t + dt)
         return StepOutcome(dt, dt_next, flagged, False, stats[0], stats[1], inside, depth_max)
+
+    def place_walls(self, t: float):
+        """Moving solids' particles at their poses for time ``t`` (nothing if none moves)."""
+        if self.motions is not None:
+            poses = self.motions.poses(t)
+            self.wall_speed = self.motions.wall_speed(poses)
+            self.move_boundary(poses)
 
     def wall_from_fluid(self):
         """mDBC: wall densities from the fluid now (the step does this first; done at set-up
@@ -72,8 +94,9 @@ class Backend:
             self.boundary_correction()
 
     def initial_host_state(self) -> dict:
-        """The initial particle arrays on the host, boundary particles sorted by cell (they do
-        not move, so this is their only sort), and the boundary cell table ``bstart``. Both
+        """The initial particle arrays on the host, boundary particles sorted by cell (for fixed
+        solids their only sort), and the boundary cell table ``bstart``; with moving solids also
+        the reference positions and normals and the solid of each boundary particle. Both
         backends start from it; the fluid is sorted by the backend's own ``sort_fluid``."""
         dim, n, nb, ft = self.dim, self.n, self.nb, self.ftype
         p, g, prm = self.particles, self.grid, self.params
@@ -82,29 +105,35 @@ class Backend:
              "ids": np.arange(n, dtype=np.int64), "keys": np.zeros(n, np.int64),
              "bstart": np.zeros(g.ncells + 2, np.int64), "normal": None, "rho_wall": None,
              "wall_sum": None}
-        if self.features.boundary == "mdbc" or self.features.near_wall:
+        if self.features.boundary == "mdbc" or self.features.near_wall or self.features.moving:
             a["normal"] = np.ascontiguousarray(p.normal.T)
         if self.features.boundary == "mdbc":
             a["rho_wall"] = a["rho"][:nb].copy()
             a["wall_sum"] = np.zeros(nb, ft)
+        a["ref_pos"] = a["ref_normal"] = a["bsolid"] = None
+        if self.features.moving:
+            a["ref_pos"] = a["pos"][:, :nb].copy()
+            a["ref_normal"] = a["normal"].copy()
+            a["bsolid"] = p.solid[:nb].astype(np.int64)
         compute_keys(a["pos"], 0, nb, np.zeros(nb, np.int8), prm.ox, prm.oy, prm.oz,
                      prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, a["keys"])
         order = np.zeros(nb, np.int64)
         counting_sort(a["keys"], 0, nb, g.ncells, order, a["bstart"])
-        for name in ("pos", "vel", "rho", "ids", "keys", "normal", "rho_wall", "wall_sum"):
+        for name in BOUNDARY_ARRAYS:
             if a[name] is not None:
                 (permute_rows if a[name].ndim == 2 else permute)(a[name], order, 0)
+        a["brow"] = np.zeros(nb, np.int64)
+        a["brow"][a["ids"][:nb]] = np.arange(nb)
         return a
 
     def sensor_tables(self, ids, weights, start, points) -> dict:
-        """Host arrays of the wall-pressure sensors (see ``set_sensors``): the boundary rows of
-        the particles (by id) each reads, their weights and offsets, the sample points as
-        (x, y, z) columns; placeholders where the boundary method reads no such thing."""
-        row_of = np.empty(self.nb, np.int64)
-        row_of[np.asarray(self.ids_host()[:self.nb])] = np.arange(self.nb)
+        """Host arrays of the wall-pressure sensors (see ``set_sensors``): the ids of the
+        boundary particles each reads (their rows follow from ``brow``), their weights and
+        offsets, the sample points as (x, y, z) columns; placeholders where the boundary method
+        reads no such thing."""
         n = len(start) - 1
         pts = np.array([self.point3(p) for p in points], np.float64).reshape(n, 3).T
-        return {"rows": row_of[np.asarray(ids, np.int64)] if len(ids) else np.zeros(1, np.int64),
+        return {"ids": np.asarray(ids, np.int64) if len(ids) else np.zeros(1, np.int64),
                 "weights": np.asarray(weights, np.float64) if len(ids) else np.zeros(1),
                 "start": np.asarray(start, np.int64), "points": np.ascontiguousarray(pts)}
 

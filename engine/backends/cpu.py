@@ -8,7 +8,7 @@ import numba
 import numpy as np
 
 from engine.backends import cpu_kernels as ck
-from engine.backends.base import Backend
+from engine.backends.base import BOUNDARY_ARRAYS, Backend
 from engine.neighbours import compute_keys, counting_sort, permute, permute_rows
 
 
@@ -22,6 +22,9 @@ class CpuBackend(Backend):
         self.kernels = ck.cpu_kernels(features)
         self.device = f"CPU, {numba.get_num_threads()} Numba threads ({os.cpu_count()} cores)"
         self._allocate()
+        if self.motions is not None:
+            self.place_walls(0.0)
+            self.sort_boundary()
         self.sort_fluid()
         self.wall_from_fluid()
 
@@ -57,6 +60,22 @@ class CpuBackend(Backend):
         permute(self.rho, order, first)
         permute(self.ids, order, first)
         permute(self.keys, order, first)
+
+    def sort_boundary(self):
+        """Moving solids: the boundary particles sorted by cell again, and ``brow`` updated."""
+        nb = self.nb
+        self._keys(0, nb, np.zeros(nb, np.int8))
+        order = self.order[:nb]
+        counting_sort(self.keys, 0, nb, self.grid.ncells, order, self.bstart)
+        for name in BOUNDARY_ARRAYS:
+            a = getattr(self, name)
+            if a is not None:
+                (permute_rows if a.ndim == 2 else permute)(a, order, 0)
+        self.brow[self.ids[:nb]] = np.arange(nb)
+
+    def move_boundary(self, poses):
+        self.kernels.move_boundary(self.ref_pos, self.ref_normal, self.bsolid, poses, self.nb,
+                                   self.pos, self.vel, self.normal)
 
     def sort_fluid(self):
         nb, nfa = self.nb, self.nfa
@@ -111,6 +130,11 @@ class CpuBackend(Backend):
         return {"position": self.pos[:, :n].T, "velocity": self.vel[:, :n].T,
                 "density": self.rho[:n], "id": self.ids[:n]}
 
+    def boundary_normals(self):
+        """The boundary particles' normals now, in their rows (as host_arrays), (nb, dim)."""
+        return np.array(self.normal[:, :self.nb].T) if self.normal.shape[1] == self.nb \
+            else np.zeros((self.nb, self.dim))
+
     def wall_pressures(self):
         """mDBC: pressure on the wall surface at each boundary particle's interface point."""
         from engine.eos import tait_pressure
@@ -150,8 +174,8 @@ class CpuBackend(Backend):
     def sensors_now(self):
         """(pressure, wetness sum) of every sensor now (see interactions.sensor_at)."""
         g, s = self.grid, self.sensors
-        self.kernels.sensors_now(s["rows"], s["weights"], s["start"], s["points"], self.pos,
-                                 self.rho, self.press, self._wall(self.rho_wall),
+        self.kernels.sensors_now(s["ids"], s["weights"], s["start"], s["points"], self.brow,
+                                 self.pos, self.rho, self.press, self._wall(self.rho_wall),
                                  self._wall(self.wall_sum), self.fstart, g.nx, g.ny, g.nz,
                                  self.params, self.sensor_out)
         return self.sensor_out.copy()
@@ -177,10 +201,13 @@ class CpuBackend(Backend):
         return float(ck.kinetic_energy(self.vel, self.nb, self.nfa, self.params.mass))
 
     def export_arrays(self):
-        return {"pos": self.pos, "vel": self.vel, "rho": self.rho, "ids": self.ids,
-                "keys": self.keys, "status": self.status,
-                **({"rho_wall": self.rho_wall, "wall_sum": self.wall_sum}
-                   if self.rho_wall is not None else {})}
+        out = {"pos": self.pos, "vel": self.vel, "rho": self.rho, "ids": self.ids,
+               "keys": self.keys, "status": self.status, "bstart": self.bstart,
+               "brow": self.brow}
+        for name in BOUNDARY_ARRAYS:
+            if getattr(self, name) is not None and name not in out:
+                out[name] = getattr(self, name)
+        return out
 
     def import_arrays(self, arrays):
         for name, value in arrays.items():

@@ -27,7 +27,7 @@ FAST = {"contract", "arcp", "nsz", "reassoc", "afn"}
 # The per-particle bodies the loops call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
-point_sums_at = sensor_at = None
+point_sums_at = sensor_at = move_boundary_at = None
 
 
 @functools.lru_cache(maxsize=None)
@@ -102,14 +102,18 @@ def cpu_kernels(feat: Features) -> KernelSet:
         for k in range(zs.size):
             out[k] = point_sums_at(px, py, zs[k], pos, rho, press, fstart, nx, ny, nz, prm)[0]
 
-    def sensors_now(rows, weights, start, points, pos, rho, press, rho_wall, wall_sum, fstart,
-                    nx, ny, nz, prm, out):
+    def sensors_now(ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
+                    fstart, nx, ny, nz, prm, out):
         """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``."""
         for s in range(out.shape[0]):
-            p, wet = sensor_at(s, rows, weights, start, points, pos, rho, press, rho_wall,
+            p, wet = sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall,
                                wall_sum, fstart, nx, ny, nz, prm)
             out[s, 0] = p
             out[s, 1] = wet
+
+    def move_boundary(ref_pos, ref_normal, bsolid, poses, nb, pos, vel, normal):
+        for b in prange(nb):
+            move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
 
     bodies = particle_functions(feat, PHYSICS, njit(cache=True, inline="always"),
                                 njit(cache=True, fastmath=FAST, inline="always"))
@@ -118,6 +122,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
     loops = {"pressures": (pressures, plain), "fluid_forces": (fluid_forces, pairs),
              "line_volume_fraction": (line_volume_fraction, njit(cache=True)),
              "sensors_now": (sensors_now, njit(cache=True)),
+             "move_boundary": (move_boundary, plain),
              "dt_stats": (dt_stats, plain), "predictor": (predictor, plain),
              "corrector": (corrector, plain)}
     if DBC:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.backends.base import Backend
+from engine.backends.base import BOUNDARY_ARRAYS, Backend
 
 
 def cuda_available() -> bool:
@@ -48,6 +48,9 @@ class CudaBackend(Backend):
         self.kernels = gk.cuda_kernels(features)
         self.device = device_name()
         self._upload()
+        if self.motions is not None:
+            self.place_walls(0.0)
+            self.sort_boundary()
         self.sort_fluid()
         self.wall_from_fluid()
 
@@ -66,11 +69,13 @@ class CudaBackend(Backend):
         ncells = self.grid.ncells
         self.fstart = cuda.to_device(np.zeros(ncells + 2, np.int64))
         self.fill = zeros(ncells + 2, np.int64)
-        self.order = zeros(max(nf, 1), np.int64)
-        self.tmp_pos = zeros((dim, max(nf, 1)), np.float64)
-        self.tmp_vel = zeros((dim, max(nf, 1)), ft)
-        self.tmp_rho = zeros(max(nf, 1), ft)
-        self.tmp_int = zeros(max(nf, 1), np.int64)
+        size = max(nf, self.nb if self.motions is not None else 0, 1)
+        self.order = zeros(size, np.int64)
+        self.tmp_pos = zeros((dim, size), np.float64)
+        self.tmp_vel = zeros((dim, size), ft)
+        self.tmp_rho = zeros(size, ft)
+        self.tmp_int = zeros(size, np.int64)
+        self.bstatus = cuda.to_device(np.zeros(max(self.nb, 1), np.int8))
         self.counter = cuda.to_device(np.zeros(2, np.int64))
         self.deepest = cuda.to_device(np.full(1, -np.inf))
         # Placeholders keep one signature for every feature set (see CpuBackend._allocate).
@@ -79,29 +84,55 @@ class CudaBackend(Backend):
             self.normal = cuda.to_device(np.zeros((dim, 1)))
         self.stats = cuda.to_device(np.zeros(3, ft))
 
-    def sort_fluid(self):
+    def _sort(self, first, n, status, table, arrays):
+        """Particles ``first .. first + n`` sorted by cell on the device: ``table`` becomes
+        their cell start table, every array in ``arrays`` is permuted alike."""
         gk, g, prm = self.gk, self.grid, self.params
+        bl = gk.blocks(n)
+        gk.fill_zero[gk.blocks(g.ncells + 2), gk.THREADS](table)
+        gk.cell_keys[bl, gk.THREADS](self.pos, first, n, status, prm.ox, prm.oy, prm.oz,
+                                     prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, table)
+        gk.prefix_sum[1, gk.SCAN_THREADS](table, first)
+        self.fill.copy_to_device(table)
+        order = self.order[:n]
+        gk.scatter[bl, gk.THREADS](self.keys, first, n, self.fill, order)
+        for arr in arrays:
+            tmp = self._tmp(arr)
+            if arr.ndim == 2:
+                gk.gather_rows[bl, gk.THREADS](arr, order, tmp)
+                gk.put_rows[bl, gk.THREADS](tmp, first, n, arr)
+            else:
+                gk.gather[bl, gk.THREADS](arr, order, tmp)
+                gk.put[bl, gk.THREADS](tmp, first, n, arr)
+
+    def _tmp(self, arr):
+        """The scratch array of ``arr``'s kind (rank and type)."""
+        if arr.ndim == 2:
+            return self.tmp_pos if arr.dtype == np.float64 else self.tmp_vel
+        return self.tmp_int if arr.dtype == np.int64 else self.tmp_rho
+
+    def sort_fluid(self):
         nb, nfa = self.nb, self.nfa
         if nfa == 0:
             return
-        bl = gk.blocks(nfa)
-        gk.fill_zero[gk.blocks(g.ncells + 2), gk.THREADS](self.fstart)
-        gk.cell_keys[bl, gk.THREADS](self.pos, nb, nfa, self.status, prm.ox, prm.oy, prm.oz,
-                                     prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys,
-                                     self.fstart)
-        gk.prefix_sum[1, gk.SCAN_THREADS](self.fstart, nb)
-        self.fill.copy_to_device(self.fstart)
-        order = self.order[:nfa]
-        gk.scatter[bl, gk.THREADS](self.keys, nb, nfa, self.fill, order)
-        for arr, tmp in ((self.pos, self.tmp_pos), (self.vel, self.tmp_vel)):
-            gk.gather_rows[bl, gk.THREADS](arr, order, tmp)
-            gk.put_rows[bl, gk.THREADS](tmp, nb, nfa, arr)
-        for arr, tmp in ((self.rho, self.tmp_rho), (self.ids, self.tmp_int),
-                         (self.keys, self.tmp_int)):
-            gk.gather[bl, gk.THREADS](arr, order, tmp)
-            gk.put[bl, gk.THREADS](tmp, nb, nfa, arr)
-        gk.fill_zero[bl, gk.THREADS](self.status)
-        self.nfa = int(self.fstart[g.ncells]) - nb
+        self._sort(nb, nfa, self.status, self.fstart,
+                   (self.pos, self.vel, self.rho, self.ids, self.keys))
+        self.gk.fill_zero[self.gk.blocks(nfa), self.gk.THREADS](self.status)
+        self.nfa = int(self.fstart[self.grid.ncells]) - nb
+
+    def sort_boundary(self):
+        """Moving solids: the boundary particles sorted by cell again, and ``brow`` updated."""
+        nb, gk = self.nb, self.gk
+        arrays = [getattr(self, name) for name in BOUNDARY_ARRAYS if name != "keys"
+                  and getattr(self, name) is not None]
+        self._sort(0, nb, self.bstatus, self.bstart, arrays + [self.keys])
+        gk.row_of_id[gk.blocks(nb), gk.THREADS](self.ids, nb, self.brow)
+
+    def move_boundary(self, poses):
+        gk = self.gk
+        self.kernels.move_boundary[gk.blocks(self.nb), gk.THREADS](
+            self.ref_pos, self.ref_normal, self.bsolid, self.cuda.to_device(poses), self.nb,
+            self.pos, self.vel, self.normal)
 
     # The two half steps ---------------------------------------------------------------------
     def compute_forces(self):
@@ -163,6 +194,10 @@ class CudaBackend(Backend):
                 "velocity": self.vel.copy_to_host()[:, :n].T,
                 "density": self.rho.copy_to_host()[:n], "id": self.ids.copy_to_host()[:n]}
 
+    def boundary_normals(self):
+        n = self.normal.copy_to_host()
+        return n[:, :self.nb].T.copy() if n.shape[1] == self.nb else np.zeros((self.nb, self.dim))
+
     def wall_pressures(self):
         from engine.eos import tait_pressure
         prm = self.params
@@ -214,8 +249,8 @@ class CudaBackend(Backend):
         wall = self.rho_wall if self.rho_wall is not None else self.rho
         wet = self.wall_sum if self.wall_sum is not None else self.rho
         self.kernels.sensors_now[gk.blocks(self.sensor_out.shape[0]), gk.THREADS](
-            s["rows"], s["weights"], s["start"], s["points"], self.pos, self.rho, self.press,
-            wall, wet, self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out)
+            s["ids"], s["weights"], s["start"], s["points"], self.brow, self.pos, self.rho,
+            self.press, wall, wet, self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out)
 
     def sensors_now(self):
         self._sensors_now()
@@ -250,11 +285,10 @@ class CudaBackend(Backend):
 
     # Checkpoints ----------------------------------------------------------------------------
     def export_arrays(self):
-        out = {name: getattr(self, name).copy_to_host()
-               for name in ("pos", "vel", "rho", "ids", "keys", "status")}
-        if self.rho_wall is not None:
-            out.update(rho_wall=self.rho_wall.copy_to_host(), wall_sum=self.wall_sum.copy_to_host())
-        return out
+        names = ("pos", "vel", "rho", "ids", "keys", "status", "bstart", "brow") + tuple(
+            n for n in BOUNDARY_ARRAYS if n not in ("pos", "vel", "rho", "ids", "keys"))
+        return {name: getattr(self, name).copy_to_host() for name in names
+                if getattr(self, name) is not None}
 
     def import_arrays(self, arrays):
         for name, value in arrays.items():

@@ -36,7 +36,7 @@ tait_internal_energy = _device(_tait_internal_energy)
 # The per-particle bodies the kernels call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
-point_sums_at = sensor_at = None
+point_sums_at = sensor_at = move_boundary_at = None
 
 
 def blocks(n: int) -> int:
@@ -116,19 +116,25 @@ def cuda_kernels(feat: Features) -> KernelSet:
             out[0, k] = sw
             out[1, k] = spw
 
-    def sensors_now(rows, weights, start, points, pos, rho, press, rho_wall, wall_sum, fstart,
-                    nx, ny, nz, prm, out):
+    def sensors_now(ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
+                    fstart, nx, ny, nz, prm, out):
         """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``."""
         s = cuda.grid(1)
         if s < out.shape[0]:
-            p, wet = sensor_at(s, rows, weights, start, points, pos, rho, press, rho_wall,
+            p, wet = sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall,
                                wall_sum, fstart, nx, ny, nz, prm)
             out[s, 0] = p
             out[s, 1] = wet
 
+    def move_boundary(ref_pos, ref_normal, bsolid, poses, nb, pos, vel, normal):
+        b = cuda.grid(1)
+        if b < nb:
+            move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
+
     bodies = particle_functions(feat, PHYSICS, _device)
     kernels = {"pressures": pressures, "fluid_forces": fluid_forces, "dt_stats": dt_stats,
                "probe_points": probe_points, "sensors_now": sensors_now,
+               "move_boundary": move_boundary,
                "predictor": predictor, "corrector": corrector}
     if DBC:
         kernels["boundary_continuity"] = boundary_continuity
@@ -263,6 +269,14 @@ def accumulate_sensors(now, acc, dt, wet_sum):
             acc[s, 0] += dt * now[s, 0]
             acc[s, 1] += dt
         acc[s, 2] += dt
+
+
+@cuda.jit
+def row_of_id(ids, n, brow):
+    """``brow[ids[r]] = r`` for the first ``n`` rows (where each boundary particle now is)."""
+    r = cuda.grid(1)
+    if r < n:
+        brow[ids[r]] = r
 
 
 @cuda.jit

@@ -28,6 +28,7 @@ class Features:
     probes: tuple[str, ...] = ()
     no_penetration: bool = False   # mDBC: fluid kept out of the walls in the corrector
     inside_count: bool = False     # fluid inside solids counted in the corrector
+    moving: bool = False           # some solid has a prescribed motion
 
     @property
     def near_wall(self) -> bool:
@@ -42,12 +43,14 @@ class Features:
         mdbc = case.physics.boundary == "mdbc"
         return cls(case.dimension, case.physics.boundary, scheme, case.physics.precision, kinds,
                    no_penetration=mdbc and case.physics.no_penetration,
-                   inside_count=case.guards.max_inside_fraction is not None)
+                   inside_count=case.guards.max_inside_fraction is not None,
+                   moving=any(s.motion is not None for s in case.geometry.solids))
 
     @property
     def variant(self) -> str:
         """Name of the compiled kernel variant, e.g. ``2d-mdbc-fourtakas-float64``."""
-        flags = ("-np" if self.no_penetration else "") + ("-in" if self.inside_count else "")
+        flags = ("-np" if self.no_penetration else "") + ("-in" if self.inside_count else "") \
+            + ("-mv" if self.moving else "")
         return f"{self.dim}d-{self.boundary}-{self.diffusion}-{self.precision}{flags}"
 
     def active(self) -> list[str]:
@@ -59,6 +62,8 @@ class Features:
             out.append("no-penetration")
         if self.inside_count:
             out.append("inside-solid-count")
+        if self.moving:
+            out.append("moving-boundaries")
         out.append(self.precision)
         out += [f"probe-{k}" for k in self.probes]
         return out

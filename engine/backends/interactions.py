@@ -166,6 +166,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     DIFF = DIFFUSION_CODES[feat.diffusion]
     NEAR, NOPEN = feat.near_wall, feat.no_penetration
     DBC = feat.boundary == "dbc"
+    MOVING = feat.moving
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
@@ -195,7 +196,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             for dy in range(DY0, DY1):
                 lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
                                    prm.support2)
-                # Boundary neighbours: fixed walls, zero velocity, no density diffusion.
+                # Boundary neighbours: the wall's velocity (zero unless it moves), no density
+                # diffusion.
                 for j in range(bstart[lo], bstart[hi]):
                     rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
                     if r2 >= prm.support2:
@@ -204,7 +206,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                         r2_nearest = r2
                         nearest = j
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
-                    vdotr = vxi * rx + vyi * ry + vzi * rz
+                    if MOVING:
+                        vdotr = (vxi - vel[0, j]) * rx + (vzi - vel[DIM - 1, j]) * rz
+                        if DIM == 3:
+                            vdotr += (vyi - vel[1, j]) * ry
+                    else:
+                        vdotr = vxi * rx + vyi * ry + vzi * rz
                     rhoj = rho[j]
                     inv_rhoj = 1.0 / rhoj
                     dr += continuity_term(mass, vdotr, fac)
@@ -253,6 +260,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         """DBC: boundary particle ``b`` evolves its density by continuity with the fluid."""
         xb, zb = pos[0, b], pos[DIM - 1, b]
         yb = pos[1, b] if DIM == 3 else 0.0
+        vxb = vel[0, b] if MOVING else 0.0
+        vzb = vel[DIM - 1, b] if MOVING else 0.0
+        vyb = vel[1, b] if MOVING and DIM == 3 else 0.0
         dr = 0.0
         cx, cy, cz, fx, fy, fz = key_cell(keys[b], xb, yb, zb, nx, ny, prm)
         for dz in range(-1, 2):
@@ -264,9 +274,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     if r2 >= prm.support2:
                         continue
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
-                    vdotr = -vel[0, j] * rx - vel[DIM - 1, j] * rz
+                    vdotr = (vxb - vel[0, j]) * rx + (vzb - vel[DIM - 1, j]) * rz
                     if DIM == 3:
-                        vdotr -= vel[1, j] * ry
+                        vdotr += (vyb - vel[1, j]) * ry
                     dr += continuity_term(prm.mass, vdotr, fac)
         drho[b] = dr
 
@@ -394,12 +404,13 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         eps = -(drho[b] / rho[b]) * dt
         rho[b] = max(rho_n[b] * (2.0 - eps) / (2.0 + eps), prm.rho0)
 
-    def sensor_at(s, rows, weights, start, points, pos, rho, press, rho_wall, wall_sum, fstart,
-                  nx, ny, nz, prm):
+    def sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
+                  fstart, nx, ny, nz, prm):
         """Wall-pressure sensor ``s`` now: ``(pressure, wetness sum)``. mDBC: the weighted
-        interface pressure of its wall particles (``rows`` from ``start[s]`` to
-        ``start[s + 1]``) and the weighted fluid kernel sum at their ghosts; DBC: the Shepard
-        pressure and kernel sum of the fluid at its sample point ``points[:, s]``."""
+        interface pressure of its wall particles (``ids`` from ``start[s]`` to
+        ``start[s + 1]``, in rows ``brow[id]``) and the weighted fluid kernel sum at their
+        ghosts; DBC: the Shepard pressure and kernel sum of the fluid at its sample point
+        ``points[:, s]``."""
         if DBC:
             sw, spw = point_sums_at(points[0, s], points[1, s], points[2, s], pos, rho, press,
                                     fstart, nx, ny, nz, prm)
@@ -407,10 +418,37 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         p = 0.0
         wet = 0.0
         for k in range(start[s], start[s + 1]):
-            b = rows[k]
+            b = brow[ids[k]]
             p += weights[k] * tait_pressure(rho_wall[b], prm.b_coef, prm.inv_rho0)
             wet += weights[k] * wall_sum[b]
         return p, wet
+
+    def move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal):
+        """Boundary particle ``b`` at the pose of its solid (engine.motion): position
+        ``r0 + (R - I)(r0 - c) + d``, velocity ``w x (r - c - d) + v``, normal ``R n0``."""
+        s = bsolid[b]
+        # 3D components of the reference offset from the axis point (y = 0 in 2D).
+        ox = ref_pos[0, b] - poses[s, 9]
+        oz = ref_pos[DIM - 1, b] - poses[s, 11]
+        oy = ref_pos[1, b] - poses[s, 10] if DIM == 3 else 0.0
+        nx0, nz0 = ref_normal[0, b], ref_normal[DIM - 1, b]
+        ny0 = ref_normal[1, b] if DIM == 3 else 0.0
+        rx = (poses[s, 0] - 1.0) * ox + poses[s, 1] * oy + poses[s, 2] * oz
+        ry = poses[s, 3] * ox + (poses[s, 4] - 1.0) * oy + poses[s, 5] * oz
+        rz = poses[s, 6] * ox + poses[s, 7] * oy + (poses[s, 8] - 1.0) * oz
+        # The particle's offset from the moved axis: (R - I) o + o = R o.
+        ax, ay, az = rx + ox, ry + oy, rz + oz
+        wx, wy, wz = poses[s, 15], poses[s, 16], poses[s, 17]
+        pos[0, b] = ref_pos[0, b] + rx + poses[s, 12]
+        pos[DIM - 1, b] = ref_pos[DIM - 1, b] + rz + poses[s, 14]
+        vel[0, b] = wy * az - wz * ay + poses[s, 18]
+        vel[DIM - 1, b] = wx * ay - wy * ax + poses[s, 20]
+        normal[0, b] = poses[s, 0] * nx0 + poses[s, 1] * ny0 + poses[s, 2] * nz0
+        normal[DIM - 1, b] = poses[s, 6] * nx0 + poses[s, 7] * ny0 + poses[s, 8] * nz0
+        if DIM == 3:
+            pos[1, b] = ref_pos[1, b] + ry + poses[s, 13]
+            vel[1, b] = wz * ax - wx * az + poses[s, 19]
+            normal[1, b] = poses[s, 3] * nx0 + poses[s, 4] * ny0 + poses[s, 5] * nz0
 
     namespace = dict(physics)
 
@@ -435,4 +473,5 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "correct_fluid_at": build(correct_fluid_at),
         "correct_boundary_at": build(correct_boundary_at),
         "point_sums_at": namespace["point_sums_at"],
+        "move_boundary_at": build(move_boundary_at),
         "sensor_at": build(sensor_at)}

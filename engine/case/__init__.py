@@ -8,6 +8,8 @@ before anything is allocated.
 - :mod:`~engine.case.shapes`: boxes, polygons, tanks;
 - :mod:`~engine.case.settings`: resolution, fluid, physics, guards, time, output, domain;
 - :mod:`~engine.case.probes`: what is measured during a run;
+- :mod:`~engine.case.motion`: prescribed motions of solids (:mod:`~engine.case.series_files`
+  reads their CSV series);
 - :mod:`~engine.case.model`: the :class:`Case` and its derived quantities;
 - :mod:`~engine.case.loading`: YAML/JSON/mapping to a validated case, plain-words errors.
 """
@@ -16,6 +18,7 @@ from engine.case.base import AXES, TANK_FACES, CaseError, StrictModel, Vector
 from engine.case.loading import (apply_overrides, case_from_dict, errors_from_validation,
                                  load_case, parse_case_text)
 from engine.case.model import Case, Geometry
+from engine.case.motion import Motion, RotationMotion, Series, Sinusoid, TranslationMotion
 from engine.case.probes import (KineticEnergyProbe, PressureProbe, Probe, WallPressureProbe,
                                 WaterHeightProbe)
 from engine.case.settings import (FRAME_FIELDS, DensityDiffusion, Domain, FluidProperties, Guards,
@@ -26,7 +29,8 @@ from engine.case.shapes import (BoxShape, FluidShape, PolygonShape, SolidShape, 
 __all__ = [
     "AXES", "TANK_FACES", "CaseError", "StrictModel", "Vector", "apply_overrides",
     "case_from_dict", "errors_from_validation", "load_case", "parse_case_text", "Case",
-    "Geometry", "KineticEnergyProbe", "PressureProbe", "Probe", "WallPressureProbe",
+    "Geometry", "Motion", "RotationMotion", "Series", "Sinusoid", "TranslationMotion",
+    "KineticEnergyProbe", "PressureProbe", "Probe", "WallPressureProbe",
     "WaterHeightProbe",
     "FRAME_FIELDS", "DensityDiffusion", "Domain", "FluidProperties", "Guards", "Output",
     "Physics", "Resolution", "SoundSpeed", "Time", "BoxShape", "FluidShape", "PolygonShape",

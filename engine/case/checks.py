@@ -105,6 +105,7 @@ def consistency_errors(case: Case) -> list[InitErrorDetails]:
         elif isinstance(probe, WaterHeightProbe):
             _check_vector(errors, ("probes", i, "position"), probe.position, dim - 1,
                           "horizontal position")
+    errors.extend(motion_errors(case))
     names = [p.name for p in case.probes]
     for i, name in enumerate(names):
         if names.index(name) != i:
@@ -181,3 +182,70 @@ def _placement_errors(case: Case) -> list[InitErrorDetails]:
     return errors
 
 
+
+
+def _series_errors(loc, series, start: float, t_end: float) -> list[InitErrorDetails]:
+    if series.file is not None:       # loading inlines files; a model built by hand may not
+        return [_err(loc + ("file",), "was not read: load the case with load_case or "
+                                      "case_from_dict, which inline series files")]
+    if series.time is None or series.value is None:
+        return [_err(loc, "needs time and value arrays (or a file)")]
+    t, v = series.time, series.value
+    if len(t) != len(v) or len(t) < 2:
+        return [_err(loc, f"needs as many times as values, at least 2 (got {len(t)} times and "
+                          f"{len(v)} values)")]
+    bad = next((k for k in range(1, len(t)) if not t[k] > t[k - 1]), None)
+    if bad is not None:
+        return [_err(loc + ("time",), f"must increase: sample {bad} ({t[bad]:g} s) does not "
+                                      f"follow {t[bad - 1]:g} s")]
+    if t[0] > start:
+        return [_err(loc + ("time",), f"begins at {t[0]:g} s, after the motion starts "
+                                      f"({start:g} s)")]
+    if t[-1] < t_end:
+        return [_err(loc + ("time",), f"ends at {t[-1]:g} s, before time.end = {t_end:g} s: "
+                                      "a series must cover the run (it is not held at its last "
+                                      "value); extend it or shorten the run")]
+    return []
+
+
+def _motion_of(errors, loc, motion, dim: int, t_end: float):
+    from engine.case.motion import RotationMotion
+    loc = loc + ("motion",)
+    given = [name for name in ("angle", "displacement", "sinusoid")
+             if getattr(motion, name, None) is not None]
+    kind = "angle" if isinstance(motion, RotationMotion) else "displacement"
+    if len(given) != 1:
+        errors.append(_err(loc, f"needs exactly one of {kind} (a series) or sinusoid, got "
+                                f"{len(given)}"))
+    elif given[0] != "sinusoid":
+        errors.extend(_series_errors(loc + (kind,), getattr(motion, kind), motion.start, t_end))
+    if isinstance(motion, RotationMotion):
+        _check_vector(errors, loc + ("axis_point",), motion.axis_point, dim)
+        if dim == 2 and motion.axis_direction is not None:
+            errors.append(_err(loc + ("axis_direction",), "is for 3D; a 2D rotation turns in "
+                                                          "the x-z plane"))
+        elif dim == 3:
+            _direction(errors, loc + ("axis_direction",), motion.axis_direction, dim)
+    else:
+        _direction(errors, loc + ("direction",), motion.direction, dim)
+
+
+def _direction(errors, loc, vec, dim):
+    if vec is None:
+        errors.append(_err(loc, "is required in 3D"))
+    elif _check_vector(errors, loc, vec, dim, "direction") and not any(vec):
+        errors.append(_err(loc, "has zero length", vec))
+
+
+def motion_errors(case: Case) -> list[InitErrorDetails]:
+    """Fluid never moves; a solid's motion is well formed and covers the run."""
+    errors: list[InitErrorDetails] = []
+    for i, shape in enumerate(case.geometry.fluid):
+        if getattr(shape, "motion", None) is not None:
+            errors.append(_err(("geometry", "fluid", i, "motion"),
+                               "only solids take a prescribed motion; fluid moves by itself"))
+    for i, shape in enumerate(case.geometry.solids):
+        if shape.motion is not None:
+            _motion_of(errors, ("geometry", "solids", i), shape.motion, case.dimension,
+                       case.time.end)
+    return errors

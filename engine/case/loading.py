@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from engine.case.base import CaseError
 from engine.case.model import Case
+from engine.case.series_files import inline_series_files
 
 def _loc_to_field(loc) -> str:
     out = ""
@@ -24,7 +25,8 @@ def _loc_to_field(loc) -> str:
 
 # Discriminator tags pydantic puts in error locations (``probes.0.pressure.position``): a user
 # wrote ``probes[0].position``.
-_TAGS = ("box", "polygon", "tank", "pressure", "water_height", "kinetic_energy", "wall_pressure")
+_TAGS = ("box", "polygon", "tank", "pressure", "water_height", "kinetic_energy", "wall_pressure",
+         "rotation", "translation")
 
 
 def _friendly(err: dict) -> dict[str, str]:
@@ -49,10 +51,13 @@ def errors_from_validation(exc: ValidationError) -> list[dict[str, str]]:
     return [_friendly(e) for e in exc.errors(include_url=False)]
 
 
-def case_from_dict(data: Any) -> Case:
-    """Validate a mapping into a :class:`Case`; raises :class:`CaseError` with per-field messages."""
+def case_from_dict(data: Any, base_dir: Path | None = None) -> Case:
+    """Validate a mapping into a :class:`Case`; raises :class:`CaseError` with per-field messages.
+    Motion series files are read and inlined: shipped ones (``refdata:``) always, local paths
+    (relative to ``base_dir``) only when it is given."""
     if not isinstance(data, dict):
         raise CaseError([{"field": "case", "message": "must be a mapping of fields"}])
+    data = inline_series_files(data, base_dir)
     try:
         return Case.model_validate(data)
     except ValidationError as exc:
@@ -75,7 +80,7 @@ def load_case(path: str | Path) -> Case:
         text = path.read_text()
     except OSError as exc:
         raise CaseError([{"field": "case", "message": f"cannot read {path}: {exc.strerror}"}])
-    return case_from_dict(parse_case_text(text, path.suffix))
+    return case_from_dict(parse_case_text(text, path.suffix), base_dir=path.parent)
 
 
 def apply_overrides(data: dict, overrides: dict) -> dict:

@@ -7,6 +7,11 @@ from typing import Annotated, Literal, Union
 from pydantic import Field
 
 from engine.case.base import StrictModel, Vector
+from engine.case.motion import Motion
+
+MOTION = Field(None, description="Solids only: a prescribed rotation or translation; without "
+                                 "one the solid is fixed. Default none.")
+
 
 class BoxShape(StrictModel):
     """An axis-aligned box (a rectangle in 2D)."""
@@ -14,6 +19,7 @@ class BoxShape(StrictModel):
     name: str = Field("", description="Label used in messages and outputs.")
     min: Vector = Field(description="Lower corner [m]: (x, z) in 2D, (x, y, z) in 3D.")
     max: Vector = Field(description="Upper corner [m].")
+    motion: Motion | None = MOTION
 
 
 class PolygonShape(StrictModel):
@@ -21,6 +27,7 @@ class PolygonShape(StrictModel):
     type: Literal["polygon"] = "polygon"
     name: str = Field("", description="Label used in messages and outputs.")
     vertices: list[Vector] = Field(min_length=3, description="Vertices (x, z) [m].")
+    motion: Motion | None = MOTION
 
 
 class TankShape(StrictModel):
@@ -32,6 +39,7 @@ class TankShape(StrictModel):
     open: list[str] = Field(default_factory=lambda: ["top"],
                             description="Faces without a wall: left, right, bottom, top "
                                         "(and front, back in 3D; y = min is front). Default: top.")
+    motion: Motion | None = MOTION
 
 
 FluidShape = Annotated[Union[BoxShape, PolygonShape], Field(discriminator="type")]

@@ -113,8 +113,9 @@ def count_particles(case: Case, max_particles: int | None = None) -> dict:
 def build_particles(case: Case, max_particles: int | None = None,
                     with_normals: bool | None = None) -> ParticleSet:
     """All particles of a case; raises CaseError (before keeping anything large) when refused.
-    Normals (vectors to the interface points) are kept for mDBC and for the count of fluid
-    inside solids (``guards.max_inside_fraction``), or as ``with_normals`` says."""
+    Normals (vectors to the interface points) are kept for mDBC, for the count of fluid inside
+    solids (``guards.max_inside_fraction``) and for moving solids, or as ``with_normals``
+    says."""
     _check_estimate(case, max_particles)
     dim, dp = case.dimension, case.dp
     regions, facets, bpos, solid_of, iface, layer = _solids(case)
@@ -129,7 +130,8 @@ def build_particles(case: Case, max_particles: int | None = None,
     pset = ParticleSet(dim, dp, pos, kind, density, solid, facets, layer=layer)
     if with_normals is None:
         with_normals = (case.physics.boundary == "mdbc"
-                        or case.guards.max_inside_fraction is not None)
+                        or case.guards.max_inside_fraction is not None
+                        or any(s.motion is not None for s in case.geometry.solids))
     if with_normals:
         pset.normal = mdbc_normals(bpos, iface)
     pset.counts = {"total": len(pos), "boundary": len(bpos), "fluid": len(fpos),
