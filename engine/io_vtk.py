@@ -7,9 +7,12 @@ import os
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+import h5py
 import numpy as np
 import vtk
 from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+
+from engine.geometry import BOUNDARY, FLUID
 
 PVD = "particles.pvd"
 
@@ -65,3 +68,36 @@ def write_pvd(folder: Path, entries: list[tuple[float, int, str]]) -> None:
     tmp = folder / (PVD + ".tmp")
     tmp.write_text("\n".join(lines))
     os.replace(tmp, folder / PVD)
+
+
+def write_frame_vtk(folder: Path, k: int, t: float, arrays: dict[str, np.ndarray],
+                    pvd: list[tuple[float, int, str]], boundary: dict | None = None) -> None:
+    """Frame ``k`` (the frame arrays of ``result.h5``) as ``fluid_k.vtp`` and ``boundary_k.vtp``;
+    ``pvd`` gains their entries and is rewritten. ``boundary`` (mDBC runs): the boundary
+    particles' initial ``position`` and ``normal``, indexed by id, for the ``normal`` and
+    ``ghost`` arrays."""
+    names = (f"fluid_{k:06d}.vtp", f"boundary_{k:06d}.vtp")
+    pvd[:] = [e for e in pvd if e[2] not in names]
+    for part, kind in enumerate((FLUID, BOUNDARY)):
+        sel = arrays["kind"] == kind
+        fields = {n: v[sel] for n, v in arrays.items() if n not in ("position", "wall_pressure")}
+        if kind == BOUNDARY and "wall_pressure" in arrays:
+            fields["wall_pressure"] = arrays["wall_pressure"]
+        if kind == BOUNDARY and boundary is not None:
+            ids = arrays["id"][sel]
+            fields["normal"] = boundary["normal"][ids]
+            fields["ghost"] = boundary["position"][ids] + 2.0 * boundary["normal"][ids]
+        write_vtp(folder / names[part], arrays["position"][sel], fields)
+        pvd.append((t, part, names[part]))
+    write_pvd(folder, pvd)
+
+
+def export_vtk(result: Path, folder: Path) -> None:
+    """The VTK collection of every frame of a ``result.h5``, written into ``folder``."""
+    pvd: list[tuple[float, int, str]] = []
+    with h5py.File(result, "r") as f:
+        boundary = ({"position": f["boundary/position"][...], "normal": f["boundary/normal"][...]}
+                    if "boundary" in f else None)
+        for name, g in f["frames"].items():
+            write_frame_vtk(folder, int(name), float(g.attrs["time"]),
+                            {n: d[...] for n, d in g.items()}, pvd, boundary)

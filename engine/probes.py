@@ -7,6 +7,8 @@
   surface is where ``s`` first falls below ``threshold`` above the water, linearly interpolated.
   A dry line reads the bed elevation. Not the height of a single particle.
 - Kinetic energy: ``sum_i m_i |v_i|^2 / 2`` over active fluid (J/m in 2D).
+- Surge front: the leading edge of the fluid connected to the bulk along an axis (the rule is
+  in :class:`engine.case.SurgeFrontProbe`), from the host copy of the fluid positions.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 
 import numpy as np
 
-from engine.case import KineticEnergyProbe, PressureProbe, WaterHeightProbe
+from engine.case import KineticEnergyProbe, PressureProbe, SurgeFrontProbe, WaterHeightProbe
 
 SHEPARD_MIN = 0.5
 HEIGHT_THRESHOLD = 0.5
@@ -38,9 +40,29 @@ def write_probes_csv(f, records) -> None:
 def probe_units(probe, dim: int) -> str:
     if isinstance(probe, PressureProbe):
         return "Pa"
-    if isinstance(probe, WaterHeightProbe):
+    if isinstance(probe, (WaterHeightProbe, SurgeFrontProbe)):
         return "m"
     return "J" if dim == 3 else "J/m"
+
+
+def connected_front(coords: np.ndarray, max_gap: float) -> float | None:
+    """Largest coordinate reached from the smallest one through steps of at most ``max_gap``."""
+    if len(coords) == 0:
+        return None
+    c = np.sort(coords)
+    gaps = np.nonzero(np.diff(c) > max_gap)[0]
+    return float(c[gaps[0]] if len(gaps) else c[-1])
+
+
+def surge_front(probe, dp: float, h: float, fluid_positions: np.ndarray) -> float | None:
+    """The probe's front coordinate [m] from the active fluid positions (None without fluid)."""
+    pos = fluid_positions
+    if probe.z_max is not None:
+        pos = pos[pos[:, -1] <= probe.z_max]
+    sign = 1.0 if probe.direction == "increasing" else -1.0
+    front = connected_front(sign * pos[:, 0 if probe.axis == "x" else 1],
+                            probe.max_gap if probe.max_gap is not None else 2.0 * h)
+    return None if front is None else sign * (front + 0.5 * dp)
 
 
 def bed_elevation(facets, xy, default: float) -> float:
@@ -106,4 +128,8 @@ class ProbeSampler:
                 out[p.name] = surface_from_profile(zs, s, HEIGHT_THRESHOLD)
             elif isinstance(p, KineticEnergyProbe):
                 out[p.name] = self.backend.probe_kinetic_energy()
+            elif isinstance(p, SurgeFrontProbe):
+                b = self.backend
+                fluid = b.host_arrays()["position"][b.nb:b.nb + b.nfa]
+                out[p.name] = surge_front(p, self.case.dp, self.case.h, np.asarray(fluid))
         return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}

@@ -34,10 +34,15 @@ from engine.eos import tait_b
 from engine.geometry import BOUNDARY, FLUID, build_particles
 from engine.guards import RunGuards
 from engine.io_hdf5 import assemble_result, frame_file, write_frame_file
-from engine.io_vtk import write_pvd, write_vtp
+from engine.io_vtk import write_frame_vtk
 from engine.probes import ProbeSampler, write_probes_csv
 
 REASONS = {RHO_OUT: "density", LEFT_DOMAIN: "domain"}
+
+
+class Abandoned(Exception):
+    """Raised by ``should_stop`` when the caller no longer owns the run (a service worker that
+    lost its lease): the run stops and writes nothing more, not even its final results."""
 
 
 @dataclass
@@ -57,7 +62,7 @@ class Callbacks:
     on_progress: Callable[[Progress], None] | None = None
     on_probe: Callable[[str, int, float, float], None] | None = None   # name, index, t, value
     on_frame: Callable[[int, float], None] | None = None
-    should_stop: Callable[[], bool] | None = None
+    should_stop: Callable[[], bool] | None = None     # may raise Abandoned
     progress_every_s: float = 0.5
 
 
@@ -191,24 +196,10 @@ class Simulation:
         return True
 
     def _write_vtk(self, k, arrays):
-        vtk_dir = self.out / "vtk"
-        self.pvd = [e for e in self.pvd if e[2] not in (f"fluid_{k:06d}.vtp",
-                                                        f"boundary_{k:06d}.vtp")]
-        for part, (kind, label) in enumerate(((FLUID, "fluid"), (BOUNDARY, "boundary"))):
-            sel = arrays["kind"] == kind
-            fields = {n: v[sel] for n, v in arrays.items()
-                      if n not in ("position", "wall_pressure")}
-            if kind == BOUNDARY and "wall_pressure" in arrays:
-                fields["wall_pressure"] = arrays["wall_pressure"]
-            if kind == BOUNDARY and self.backend.ghost is not None:
-                normal = self.particles.normal
-                ids = arrays["id"][sel]
-                fields["normal"] = normal[ids]
-                fields["ghost"] = self.particles.position[ids] + 2.0 * normal[ids]
-            name = f"{label}_{k:06d}.vtp"
-            write_vtp(vtk_dir / name, arrays["position"][sel], fields)
-            self.pvd.append((self.t, part, name))
-        write_pvd(vtk_dir, self.pvd)
+        p = self.particles
+        boundary = {"position": p.position, "normal": p.normal} if self.backend.ghost is not None \
+            else None
+        write_frame_vtk(self.out / "vtk", k, self.t, arrays, self.pvd, boundary)
 
     def _sample_probes(self):
         values = self.sampler.sample()
@@ -289,8 +280,12 @@ class Simulation:
             self._write_frame()
         try:
             self._loop(wall0)
-        finally:
+        except Abandoned:
+            raise
+        except BaseException:
             self._finish(wall0)
+            raise
+        self._finish(wall0)
         return self.report
 
     def _loop(self, wall0):

@@ -1,4 +1,10 @@
-"""``sph serve`` (API, web page and one worker on this machine) and ``sph token``."""
+"""``sph serve`` (API, web page and one worker on this machine) and ``sph token``.
+
+``sph token`` works on the job database of the server it is pointed at: ``--data DIR`` (the
+server's data folder), else ``$SPH_DATABASE_URL`` or ``$SPH_DATA_DIR`` as the server reads them,
+else ``./sph-data``. It never creates a database: where none exists it says where it looked
+and exits with status 2, so a token always belongs to a server that can check it.
+"""
 
 from __future__ import annotations
 
@@ -39,13 +45,13 @@ def start_worker(queues: str, name: str, env=None) -> subprocess.Popen:
 def cmd_serve(args) -> int:
     import uvicorn
     from server.app import create_app
-    from server.auth import create_token, list_tokens
+    from server.auth import create_token, tokens
     from server.db import Database
     settings = _settings(args.data)
     db = Database(settings.db_url)
     token_file = settings.data_dir / "local-token.txt"
-    if not list_tokens(db):
-        token_file.write_text(create_token(db, "local", "sph serve") + "\n")
+    if not tokens(db):    # the operator's first user is the admin
+        token_file.write_text(create_token(db, "local", "sph serve", admin=True) + "\n")
         token_file.chmod(0o600)
     print(f"data folder: {settings.data_dir.resolve()}")
     if token_file.exists():
@@ -66,19 +72,39 @@ def cmd_serve(args) -> int:
     return 0
 
 
-def cmd_token(args) -> int:
-    from server.auth import create_token, list_tokens, revoke_user_tokens
+def _server_database(data: str | None):
+    """The server's job database, or None (with the reason printed) when there is none."""
     from server.db import Database
-    settings = _settings(args.data)
-    db = Database(settings.db_url)
+    from server.migrate import NoDatabase
+    from server.settings import Settings
+    if data:
+        os.environ["SPH_DATA_DIR"] = str(Path(data).resolve())
+    settings = Settings()     # not get_settings(): that would create the data folder
+    try:
+        return Database(settings.db_url, create=False)
+    except NoDatabase as exc:
+        print(f"error: {exc}. Point at the server's data with --data DIR (its data folder) or "
+              "$SPH_DATA_DIR, or at its database with $SPH_DATABASE_URL; `sph serve` creates "
+              "one.", file=sys.stderr)
+        return None
+
+
+def cmd_token(args) -> int:
+    from server.auth import create_token, revoke_user_tokens, tokens
+    if args.action in ("create", "revoke") and not args.user:
+        print(f"error: sph token {args.action} needs --user NAME", file=sys.stderr)
+        return 2
+    db = _server_database(args.data)
+    if db is None:
+        return 2
     if args.action == "create":
-        if not args.user:
-            print("error: --user is required", file=sys.stderr)
-            return 2
-        print(create_token(db, args.user, args.label or ""))
+        print(create_token(db, args.user, args.label or "", admin=args.admin or None))
     elif args.action == "list":
-        for user, label, created in list_tokens(db):
-            print(f"{user:20s} {label:20s} {created}")
+        for t in tokens(db):
+            used = f"{t['last_used_at']:%Y-%m-%d %H:%M}" if t["last_used_at"] else "never"
+            print(f"{t['id']:5d} {t['user']:20s} {t['label']:20s} "
+                  f"created {t['created_at']:%Y-%m-%d %H:%M}, last used {used}"
+                  + (" (revoked)" if t["revoked"] else ""))
     else:
         print(f"revoked {revoke_user_tokens(db, args.user)} token(s) of {args.user}")
     return 0
@@ -95,5 +121,7 @@ def register(sub) -> None:
     t.add_argument("action", choices=["create", "list", "revoke"])
     t.add_argument("--user")
     t.add_argument("--label")
-    t.add_argument("--data", help="data folder (default $SPH_DATA_DIR or ./sph-data)")
+    t.add_argument("--admin", action="store_true", help="create: give the user the admin role")
+    t.add_argument("--data", help="the server's data folder (default $SPH_DATA_DIR, or "
+                                  "$SPH_DATABASE_URL, or ./sph-data); never created")
     t.set_defaults(func=cmd_token)

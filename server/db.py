@@ -11,7 +11,11 @@ Job states, and who moves a job between them:
 | ``cancelled`` | stopped on request; partial results kept | - | no |
 
 A running job whose worker stops renewing its lease goes back to ``queued`` (``attempts`` + 1)
-and continues from its last checkpoint on the next worker.
+and continues from its last checkpoint on the next worker. A continuation (``extend``,
+``restart``) is a job of its own whose ``parent_id`` names the job it continues.
+
+The schema is created and upgraded by the Alembic migrations in ``server/migrations`` (run by
+:func:`server.migrate.upgrade` whenever a process opens the database), never by ``create_all``.
 """
 
 from __future__ import annotations
@@ -20,9 +24,9 @@ import datetime as dt
 import json
 import uuid
 
-from sqlalchemy import (JSON, Boolean, DateTime, Float, ForeignKey, Integer, String, Text,
-                        UniqueConstraint, create_engine, event, select)
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, sessionmaker
+from sqlalchemy import (JSON, BigInteger, Boolean, DateTime, Float, ForeignKey, Integer, String,
+                        Text, UniqueConstraint, create_engine, event, select)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship, sessionmaker
 
 QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED = (
     "queued", "running", "succeeded", "failed", "cancelled")
@@ -43,6 +47,8 @@ class User(Base):
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(80), unique=True)
     created_at: Mapped[dt.datetime] = mapped_column(DateTime, default=now)
+    is_admin: Mapped[bool] = mapped_column(Boolean, default=False)
+    quota_bytes: Mapped[int | None] = mapped_column(BigInteger, nullable=True)  # None: the default
 
 
 class Token(Base):
@@ -53,6 +59,7 @@ class Token(Base):
     label: Mapped[str] = mapped_column(String(80), default="")
     created_at: Mapped[dt.datetime] = mapped_column(DateTime, default=now)
     revoked: Mapped[bool] = mapped_column(Boolean, default=False)
+    last_used_at: Mapped[dt.datetime | None] = mapped_column(DateTime, nullable=True)
 
 
 class Job(Base):
@@ -84,10 +91,28 @@ class Job(Base):
     finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime, nullable=True)
     lease_until: Mapped[dt.datetime | None] = mapped_column(DateTime, nullable=True)
     worker: Mapped[str | None] = mapped_column(String(200), nullable=True)
+    parent_id: Mapped[str | None] = mapped_column(String(36), nullable=True, index=True)
+    continuation: Mapped[str | None] = mapped_column(String(16), nullable=True)  # extend|restart
+    changes: Mapped[dict] = mapped_column(JSON, default=dict)     # fields that differ from preset
+    estimate: Mapped[dict] = mapped_column(JSON, default=dict)
+    storage_bytes: Mapped[int] = mapped_column(BigInteger, default=0)
+    tag_rows: Mapped[list["JobTag"]] = relationship(lazy="selectin", order_by="JobTag.tag",
+                                                    cascade="all, delete-orphan")
 
     @property
     def case(self) -> dict:
         return json.loads(self.case_json)
+
+    @property
+    def tags(self) -> list[str]:
+        return [t.tag for t in self.tag_rows]
+
+
+class JobTag(Base):
+    __tablename__ = "job_tags"
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"),
+                                        primary_key=True)
+    tag: Mapped[str] = mapped_column(String(40), primary_key=True, index=True)
 
 
 class Event(Base):
@@ -97,6 +122,7 @@ class Event(Base):
     job_id: Mapped[str] = mapped_column(String(36), index=True)
     kind: Mapped[str] = mapped_column(String(16))
     data: Mapped[str] = mapped_column(Text)
+    source: Mapped[str | None] = mapped_column(String(120), nullable=True)  # publisher:sequence
 
 
 class WorkerRecord(Base):
@@ -108,6 +134,7 @@ class WorkerRecord(Base):
 
 
 def make_engine(url: str):
+    """An engine for ``url`` (SQLite gets WAL and a busy timeout: API and workers share it)."""
     if url.startswith("sqlite"):
         engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
 
@@ -120,15 +147,20 @@ def make_engine(url: str):
             cur.close()
     else:
         engine = create_engine(url, pool_pre_ping=True)
-    Base.metadata.create_all(engine)
     return engine
 
 
 class Database:
-    """An engine and its session factory for one database URL."""
+    """An engine and its session factory for one database URL, its schema brought up to date.
 
-    def __init__(self, url: str):
+    ``create=False`` refuses a database that does not exist yet (``NoDatabase``) instead of
+    creating an empty one: the CLI must find the server's data, not make its own."""
+
+    def __init__(self, url: str, create: bool = True):
+        from server.migrate import upgrade
+        self.url = url
         self.engine = make_engine(url)
+        upgrade(self.engine, create=create)
         self.session = sessionmaker(self.engine, expire_on_commit=False)
 
     def ping(self) -> bool:

@@ -34,3 +34,12 @@ def current_user(services: ServicesDep,
 
 
 UserDep = Annotated[User, Depends(current_user)]
+
+
+def admin_user(user: UserDep) -> User:
+    if not user.is_admin:
+        raise ApiError(403, "this needs the admin role (the server's operator)")
+    return user
+
+
+AdminDep = Annotated[User, Depends(admin_user)]

@@ -3,20 +3,32 @@
 from __future__ import annotations
 
 import datetime as dt
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+
+Tag = Annotated[str, StringConstraints(min_length=1, max_length=40,
+                                       pattern=r"^[A-Za-z0-9_.:+-]+$")]
+Tags = Annotated[list[Tag], Field(max_length=20, description="Labels to find the job by "
+                                                              "(GET /jobs?tag=...).")]
 
 
-class JobCreate(BaseModel):
-    """A case to run: the engine's case as JSON, or a preset name with overrides."""
-    model_config = ConfigDict(extra="forbid")
+class Strict(BaseModel):
+    """Request bodies: unknown fields refused, and no coercion ("0.002" is not a number)."""
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class JobCreate(Strict):
+    """A case to run: the engine's case as JSON or YAML, or a preset name with overrides."""
     case: dict[str, Any] | None = Field(None, description="A full case (engine schema).")
     preset: str | None = Field(None, max_length=80, description="A preset name (GET /presets).")
     overrides: dict[str, Any] = Field(default_factory=dict,
                                       description="Fields merged into the preset's case.")
     backend: Literal["cpu", "cuda", "auto"] = Field(
-        "auto", description="cpu, cuda, or auto (the GPU queue when a GPU worker is up).")
+        "auto", description="cpu, cuda, or auto (default: the GPU queue when a GPU worker has "
+                            "reported in the last 30 s, else the CPU queue). `sph run` on its "
+                            "own defaults to cpu.")
+    tags: Tags = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -51,6 +63,33 @@ class JobLinks(BaseModel):
     files: str
     probes: str
     cancel: str
+    extend: str
+    restart: str
+    parent: str | None
+
+
+class WorkerEstimate(BaseModel):
+    us_per_particle_step: float | None = Field(description="Engine cost [us per particle-step].")
+    run_s: float | None = Field(description="Estimated engine run time [s] (compilation and "
+                                            "queueing not included); null when unknown.")
+    source: str = Field(description="Where the cost per particle-step comes from.")
+
+
+class Estimate(BaseModel):
+    steps: int = Field(description="Time steps to the end time, from c0, h, CFL and the speed "
+                                   "of water falling from the top of the fluid.")
+    dt_s: float = Field(description="Estimated time step [s].")
+    particles: int
+    particle_steps: int
+    workers: dict[str, WorkerEstimate] = Field(description="Per worker kind: cpu, gpu.")
+
+
+class ExtendBody(Strict):
+    t_end: float = Field(gt=0, allow_inf_nan=False, description="New end time [s].")
+
+
+class TagsBody(Strict):
+    tags: Tags
 
 
 class JobPublic(BaseModel):
@@ -69,6 +108,14 @@ class JobPublic(BaseModel):
     message: str
     timings: dict[str, Any]
     attempts: int
+    tags: list[str]
+    changes: dict[str, Any] = Field(description="Fields that differ from the preset the job "
+                                                "derives from, by dotted path.")
+    parent_id: str | None = Field(description="The job this one continues (extend, restart).")
+    continuation: Literal["extend", "restart"] | None
+    estimate: Estimate | None = Field(description="Run-time estimate made at submission.")
+    queue_position: int | None = Field(description="Place in its queue while queued (1: next).")
+    storage_bytes: int = Field(description="Bytes its files keep on the server.")
     links: JobLinks
 
 
@@ -91,3 +138,37 @@ class CaseCheck(BaseModel):
     errors: list[FieldError]
     particles: dict[str, Any] | None = None
     memory_bytes: int | None = None
+    estimate: Estimate | None = None
+
+
+class TokenCreate(Strict):
+    label: str = Field("", max_length=80)
+    user: str | None = Field(None, min_length=1, max_length=80, pattern=r"^[A-Za-z0-9_.@-]+$",
+                             description="Admins only: create the token for this user (made if "
+                                         "new).")
+
+
+class TokenPublic(BaseModel):
+    id: int
+    user: str
+    label: str
+    created_at: dt.datetime
+    last_used_at: dt.datetime | None
+    revoked: bool
+
+
+class TokenCreated(TokenPublic):
+    token: str = Field(description="The token itself: shown once, stored only as a hash.")
+
+
+class Me(BaseModel):
+    name: str
+    is_admin: bool
+    used_bytes: int
+    quota_bytes: int
+
+
+class UserUpdate(Strict):
+    is_admin: bool = False
+    quota_bytes: int | None = Field(None, gt=0, description="Storage quota [bytes]; null: the "
+                                                            "server's default.")

@@ -38,6 +38,15 @@ class Settings(BaseSettings):
     reaper_every_s: float = Field(2.0, gt=0, description="How often the API checks leases [s].")
     requeue_after_s: float = Field(10.0, gt=0, description="A queued job whose broker message "
                                                            "vanished is re-sent after this [s].")
+    event_flush_s: float = Field(600.0, gt=0, description="How long a finished job's worker "
+                                                          "waits for an unreachable event "
+                                                          "stream to take its last events [s].")
+    quota_bytes: int = Field(20 * 2**30, gt=0, description="Storage per user (job folders); a "
+                                                            "user over it cannot submit [bytes]. "
+                                                            "An admin can set one per user.")
+    retention_days: float | None = Field(None, gt=0, description="Finished jobs older than this "
+                                                                 "are deleted with their files "
+                                                                 "[days]; default: kept.")
     cpu_queue: str = Field("cpu", description="Celery queue of CPU workers.")
     gpu_queue: str = Field("gpu", description="Celery queue of GPU workers.")
     cpu_threads: int | None = Field(None, description="Numba threads for CPU jobs.")

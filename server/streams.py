@@ -5,6 +5,10 @@ order from any point, identified by the stream's own entry ids (so ``Last-Event-
 exactly). With Redis this is a Redis Stream per job (ids like ``1718000000000-0``); embedded it is
 the ``events`` table of the job database (ids are row numbers). The authoritative probe series is
 the one in ``result.h5``; the stream carries the same values as they are produced.
+
+A worker tags its events with a ``source`` (``<publisher>:<sequence>``) so that after an outage
+it can find which of its events the stream holds (``last_sequence``) and publish the rest once
+(``worker.publisher``).
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from server.db import Database, Event
 
 class EventStream(Protocol):
     def append(self, job_id: str, kind: str, data: dict) -> str: ...
+    def append_many(self, job_id: str, events: list[tuple[str, dict, str]]) -> None: ...
+    def last_sequence(self, job_id: str, publisher: str) -> int: ...
     def read(self, job_id: str, after: str | None, block_s: float = 0.0,
              limit: int = 1000) -> list[tuple[str, str, dict]]: ...
     def delete(self, job_id: str) -> None: ...
@@ -53,6 +59,23 @@ class RedisEventStream:
     def append(self, job_id, kind, data):
         return self.r.xadd(self.key(job_id), {"kind": kind, "data": json.dumps(data)})
 
+    def append_many(self, job_id, events):
+        """(kind, data, source) entries in one MULTI/EXEC: all of them land or none."""
+        pipe = self.r.pipeline(transaction=True)
+        for kind, data, source in events:
+            pipe.xadd(self.key(job_id), {"kind": kind, "data": json.dumps(data), "src": source})
+        pipe.execute()
+
+    def last_sequence(self, job_id, publisher):
+        """The highest sequence number of ``publisher``'s events in the stream (0: none)."""
+        key, end, prefix = self.key(job_id), "+", publisher + ":"
+        while entries := self.r.xrevrange(key, end, "-", count=500):
+            for eid, fields in entries:
+                if fields.get("src", "").startswith(prefix):
+                    return int(fields["src"][len(prefix):])
+            end = f"({entries[-1][0]}"
+        return 0
+
     def read(self, job_id, after, block_s=0.0, limit=1000):
         key = self.key(job_id)
         if block_s > 0:
@@ -80,6 +103,19 @@ class SqlEventStream:
             s.add(ev)
             s.flush()
             return str(ev.id)
+
+    def append_many(self, job_id, events):
+        with self.db.session() as s, s.begin():
+            s.add_all([Event(job_id=job_id, kind=kind, data=json.dumps(data), source=source)
+                       for kind, data, source in events])
+
+    def last_sequence(self, job_id, publisher):
+        prefix = publisher + ":"
+        with self.db.session() as s:
+            source = s.scalar(select(Event.source).where(
+                Event.job_id == job_id, Event.source.startswith(prefix, autoescape=True))
+                .order_by(Event.id.desc()).limit(1))
+        return int(source[len(prefix):]) if source else 0
 
     def _fetch(self, job_id, after, limit):
         with self.db.session() as s:

@@ -14,8 +14,23 @@ const el = (tag, attrs = {}, ...kids) => {
   for (const kid of kids) e.append(kid instanceof Node ? kid : document.createTextNode(String(kid)));
   return e;
 };
-const fmt = (v, digits = 4) => (v === null || v === undefined || Number.isNaN(v)) ? "–"
-  : (typeof v === "number" ? Number(v.toPrecision(digits)).toLocaleString("en") : String(v));
+/* Significant digits, never rounded to "0" or "-0": tiny and huge values in exponent form. */
+const fmt = (v, digits = 4) => {
+  if (v === null || v === undefined || Number.isNaN(v)) return "–";
+  if (typeof v !== "number") return String(v);
+  const a = Math.abs(v);
+  if (a === 0) return "0";
+  if (a >= 1e-3 && a < 1e7) return v.toLocaleString("en", { maximumSignificantDigits: digits });
+  return v.toExponential(digits - 1);
+};
+const withUnits = (v, units, digits) => v === null || v === undefined ? "–" : `${fmt(v, digits)}${units && units !== "-" ? ` ${units}` : ""}`;
+const duration = s => s === null || s === undefined ? "unknown" : s < 90 ? `${fmt(s, 2)} s` : s < 5400 ? `${fmt(s / 60, 2)} min`
+  : s < 2 * 86400 ? `${fmt(s / 3600, 2)} h` : `${fmt(s / 86400, 2)} days`;
+/* The parameters that differ from the preset, short: "dp=0.005715 · time.end=0.6". */
+const SHORT = { "resolution.dp": "dp", "resolution.h_over_dp": "h/dp", "physics.boundary": "boundary", "time.end": "end",
+  "physics.density_diffusion.scheme": "diffusion", "physics.viscosity_alpha": "alpha" };
+const changesText = changes => Object.entries(changes || {}).map(([k, v]) =>
+  typeof v === "object" && v !== null ? `${SHORT[k] || k} changed` : `${SHORT[k] || k}=${typeof v === "number" ? fmt(v) : v}`).join(" · ");
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 
 /* ---------------------------------------------------------------- API ---- */
@@ -121,11 +136,11 @@ let leaveView = () => {};
 function route() {
   leaveView(); leaveView = () => {};
   const [, name = "submit", arg] = location.hash.match(/^#\/(\w+)\/?([\w-]*)/) || [];
-  const view = { submit: "submit", jobs: "jobs", job: "job", compare: "compare" }[name] || "submit";
+  const view = { submit: "submit", jobs: "jobs", job: "job", compare: "compare", tokens: "tokens" }[name] || "submit";
   document.querySelectorAll(".view").forEach(v => { v.hidden = v.id !== `view-${view}`; });
   document.querySelectorAll("[data-nav]").forEach(a => a.classList.toggle("on", a.dataset.nav === view));
   if (!token()) { askToken(); return; }
-  ({ submit: showSubmit, jobs: showJobs, job: () => showJob(arg), compare: showCompare })[view]();
+  ({ submit: showSubmit, jobs: showJobs, job: () => showJob(arg), compare: showCompare, tokens: showTokens })[view]();
 }
 window.addEventListener("hashchange", route);
 
@@ -219,8 +234,10 @@ async function checkCase() {
       const p = res.particles;
       $("#check-summary").textContent = `${p.total.toLocaleString("en")} particles (${p.fluid.toLocaleString("en")} fluid, ` +
         `${p.boundary.toLocaleString("en")} boundary), about ${fmt(res.memory_bytes / 2 ** 20, 3)} MiB`;
+      $("#estimate-summary").textContent = estimateText(res.estimate);
     } else {
       showFieldErrors(res.errors);
+      $("#estimate-summary").textContent = "";
       $("#check-summary").textContent = `${res.errors.length} problem${res.errors.length > 1 ? "s" : ""} to fix before submitting`;
     }
     editor.valid = res.valid;
@@ -229,6 +246,16 @@ async function checkCase() {
     if (seq === editor.checkSeq) { $("#check-summary").textContent = "could not check the case"; reportError(e); }
   }
 }
+
+function estimateText(e) {
+  if (!e) return "";
+  const w = e.workers, parts = [];
+  for (const [kind, label] of [["cpu", "a CPU worker"], ["gpu", "a GPU worker"]]) {
+    if (w[kind]) parts.push(`${duration(w[kind].run_s)} on ${label} (${w[kind].source})`);
+  }
+  return `Estimated run: ${e.steps.toLocaleString("en")} steps of about ${fmt(e.dt_s, 2)} s; ${parts.join("; ")}.`;
+}
+const readTags = () => $("#tags-input").value.split(",").map(t => t.trim()).filter(Boolean);
 
 async function loadPresets() {
   if (editor.presetsLoaded) return;
@@ -288,7 +315,7 @@ $("#case-form").addEventListener("submit", async ev => {
   const button = $("#submit-button");
   button.disabled = true;
   try {
-    const job = await api("/jobs", { method: "POST", body: { case: editor.caseObj, backend: $("#backend-select").value } });
+    const job = await api("/jobs", { method: "POST", body: { case: editor.caseObj, backend: $("#backend-select").value, tags: readTags() } });
     location.hash = `#/job/${job.id}`;
   } catch (e) {
     if (e.status === 422 && e.fields.length) showFieldErrors(e.fields);
@@ -392,16 +419,19 @@ function jobActions(job, onChange) {
   }
   return box;
 }
+function tagBadges(tags) { return el("span", { class: "tags" }, ...(tags || []).map(t => el("span", { class: "tag" }, t))); }
 function showJobs() {
   let stopped = false, timer;
   const refresh = async () => {
     try {
-      const page = await api("/jobs?limit=100");
+      const tag = $("#jobs-tag").value.trim();
+      const page = await api(`/jobs?limit=100${tag ? `&tag=${encodeURIComponent(tag)}` : ""}`);
       if (stopped) return;
       $("#jobs-count").textContent = `${page.count} job${page.count === 1 ? "" : "s"}`;
       $("#jobs-empty").hidden = page.count > 0;
       $("#jobs-body").replaceChildren(...page.data.map(job => el("tr", { "data-job": job.id, "data-status": job.status },
-        el("td", {}, el("a", { href: `#/job/${job.id}` }, job.name || job.id.slice(0, 8))),
+        el("td", {}, el("a", { href: `#/job/${job.id}` }, job.name || job.id.slice(0, 8)), tagBadges(job.tags)),
+        el("td", { class: "params", "data-testid": "job-changes" }, changesText(job.changes) || (job.preset ? "as the preset" : "")),
         el("td", {}, el("span", { class: `badge ${job.status}` }, job.status)),
         el("td", {}, el("div", { class: "progress" }, el("div", { style: `width:${(100 * job.progress.fraction).toFixed(1)}%` })),
           el("small", {}, progressText(job))),
@@ -412,21 +442,25 @@ function showJobs() {
   };
   refresh();
   timer = setInterval(refresh, 1000);
+  $("#jobs-tag").oninput = refresh;
   leaveView = () => { stopped = true; clearInterval(timer); };
 }
 
 /* ------------------------------------------------------------ one job ---- */
 const PROBE_COLORS = ["#1f6feb", "#d1242f", "#1a7f37", "#8250df", "#9a6700", "#bf3989"];
-function makePlot(container, title, units, seriesLabels) {
+/* A time plot; xRange [t0, t1] fixes the time axis (a live plot spans 0 to the end time). */
+function makePlot(container, title, units, seriesLabels, { xRange, xLabel = "time [s]" } = {}) {
   const box = el("div", { class: "plot", "data-probe": title, "data-points": "0", "data-units": units }, el("h3", {}, title));
   container.append(box);
   const width = Math.max(box.clientWidth, 320);
   const plot = new uPlot({
     width, height: 220, legend: { show: seriesLabels.length > 1 },
-    scales: { x: { time: false } },
-    axes: [{ label: "time [s]", size: 40 }, { label: units, size: 64 }],
+    scales: { x: { time: false, ...(xRange ? { range: () => xRange } : {}) } },
+    axes: [{ label: xLabel, size: 40 }, { label: units, size: 64 }],
     series: [{ label: "t [s]" }, ...seriesLabels.map((label, i) => ({ label, stroke: PROBE_COLORS[i % PROBE_COLORS.length], width: 1.5, spanGaps: true }))],
   }, [[], ...seriesLabels.map(() => [])], box);
+  new ResizeObserver(() => { const w = Math.max(box.clientWidth, 320); if (Math.abs(w - plot.width) > 4) plot.setSize({ width: w, height: 220 }); }).observe(box);
+  box.dataset.xmin = xRange ? xRange[0] : ""; box.dataset.xmax = xRange ? xRange[1] : "";
   return { box, plot };
 }
 const PROBE_UNITS = { pressure: "pressure [Pa]", water_height: "water level [m]", kinetic_energy: "kinetic energy [J]" };
@@ -455,14 +489,15 @@ function showJob(id) {
       ["particle-steps/s", t.particle_steps_per_s && fmt(t.particle_steps_per_s, 3)], ["excluded", t.n_excluded]];
     $("#job-timings").replaceChildren(...items.filter(([, v]) => v !== undefined && v !== null && v !== false)
       .map(([k, v]) => el("div", {}, el("dt", {}, k), el("dd", {}, typeof v === "number" ? v.toLocaleString("en") : v))));
-    $("#job-actions").replaceChildren(jobActions(job, refreshJob));
+    renderParams(job);
+    $("#job-actions").replaceChildren(jobActions(job, refreshJob), continueActions(job));
     if (TERMINAL.has(job.status)) loadDownloads(job).catch(reportError);
   };
   const refreshJob = () => api(`/jobs/${id}`, { signal: ctrl.signal }).then(render).catch(reportError);
 
   const ensurePlot = (name, units) => {
     if (!state.plots[name]) {
-      state.plots[name] = makePlot($("#plots"), name, units, [name]);
+      state.plots[name] = makePlot($("#plots"), name, units, [name], { xRange: [0, state.job.progress.t_end] });
       state.data[name] = [[], []];
     }
     return state.plots[name];
@@ -528,6 +563,57 @@ function showJob(id) {
   };
   $("#frame-slider").oninput = drawFrame;
   $("#frame-field").onchange = drawFrame;
+  /* Play: one frame every 250 ms from the slider's place (from the start at the end). */
+  const play = $("#frame-play");
+  let playing = null;
+  const stop = () => { clearInterval(playing); playing = null; play.textContent = "▶ Play"; play.dataset.playing = "no"; };
+  stop();
+  play.onclick = () => {
+    if (playing) { stop(); return; }
+    const slider = $("#frame-slider");
+    if (Number(slider.value) >= Number(slider.max)) slider.value = 0;
+    play.textContent = "❚❚ Pause"; play.dataset.playing = "yes"; drawFrame();
+    playing = setInterval(() => {
+      if (Number(slider.value) >= Number(slider.max)) { stop(); return; }
+      slider.value = Number(slider.value) + 1; drawFrame();
+    }, 250);
+  };
+  const leave = leaveView;
+  leaveView = () => { stop(); leave(); };
+}
+
+function renderParams(job) {
+  const bits = [];
+  bits.push(job.preset ? `preset ${job.preset}${Object.keys(job.changes).length ? `, changed: ${changesText(job.changes)}` : ", unchanged"}` : "own case");
+  if (job.parent_id) bits.push(el("span", {}, `${job.continuation} of `, el("a", { href: `#/job/${job.parent_id}`, "data-testid": "parent-link" }, job.parent_id.slice(0, 8))));
+  if (job.queue_position) bits.push(`queued: position ${job.queue_position} on ${job.queue}`);
+  if (job.estimate && !TERMINAL.has(job.status)) {
+    const w = job.estimate.workers[job.queue === "gpu" ? "gpu" : "cpu"];
+    bits.push(`estimated run ${duration(w && w.run_s)}`);
+  }
+  if (job.storage_bytes) bits.push(`${fmt(job.storage_bytes / 2 ** 20, 3)} MiB stored`);
+  const box = $("#job-params");
+  box.replaceChildren();
+  bits.forEach((b, i) => { if (i) box.append(" · "); box.append(b); });
+  box.append(" ", tagBadges(job.tags));
+}
+function continueActions(job) {
+  const box = el("div", { class: "actions" });
+  if (!TERMINAL.has(job.status)) return box;
+  const input = el("input", { type: "number", step: "any", min: "0", "aria-label": "new end time", id: "extend-end",
+    placeholder: `end > ${fmt(job.progress.time)} s`, style: "width:9em" });
+  const go = async (path, body) => {
+    try { const child = await api(path, { method: "POST", body }); location.hash = `#/job/${child.id}`; }
+    catch (e) { reportError(e); }
+  };
+  box.append(input, el("button", { type: "button", class: "small", "data-action": "extend", onclick: () => {
+    const t = Number(input.value);
+    if (!input.value || !Number.isFinite(t)) { showBanner("Give the new end time in seconds."); return; }
+    go(`/jobs/${job.id}/extend`, { t_end: t });
+  } }, "Extend to end time"));
+  if (job.status !== "succeeded") box.append(el("button", { type: "button", class: "small", "data-action": "restart",
+    onclick: () => go(`/jobs/${job.id}/restart`) }, "Restart from checkpoint"));
+  return box;
 }
 
 async function loadDownloads(job) {
@@ -564,25 +650,55 @@ function drawSnapshot(frame) {
     if (frame.kind[i] === 1) { vmin = Math.min(vmin, frame.value[i]); vmax = Math.max(vmax, frame.value[i]); }
   }
   if (!Number.isFinite(vmin)) { vmin = 0; vmax = 1; }
-  const { X, Z, s } = fitView(W, H, [xmin, xmax, zmin, zmax], 10);
+  const { X, Z, s } = fitView(W, H, [xmin, xmax, zmin, zmax], 44);
   const r = Math.max(1.2, Math.min(4, s * (frame.dp || (xmax - xmin) / Math.sqrt(n)) * 0.5));
   for (let i = 0; i < n; i++) {
     ctx.fillStyle = frame.kind[i] === 1 ? viridis((frame.value[i] - vmin) / (vmax - vmin || 1)) : "#b1bac4";
     ctx.fillRect(X(frame.x[i]) - r, Z(frame.z[i]) - r, 2 * r, 2 * r);
   }
+  drawAxes(ctx, X, Z, [xmin, xmax, zmin, zmax], frame.dimension === 3 ? "side view: x [m]" : "x [m]", "z [m]");
   const unit = { pressure: "Pa", density: "kg/m³", speed: "m/s" }[frame.field];
   $("#cb-min").textContent = `${fmt(vmin, 3)} ${unit}`; $("#cb-max").textContent = `${fmt(vmax, 3)} ${unit}`;
 }
 
+/* Axes in metres along the bottom and left of the particles, with ticks at round steps. */
+function niceStep(span) {
+  const raw = span / 5, p = 10 ** Math.floor(Math.log10(raw)), m = raw / p;
+  return (m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10) * p;
+}
+function drawAxes(ctx, X, Z, [xmin, xmax, zmin, zmax], xLabel, zLabel) {
+  ctx.strokeStyle = "#5f6b78"; ctx.fillStyle = "#5f6b78"; ctx.lineWidth = 1; ctx.font = "11px system-ui, sans-serif";
+  const y0 = Z(zmin) + 8, x0 = X(xmin) - 8;
+  ctx.beginPath(); ctx.moveTo(X(xmin), y0); ctx.lineTo(X(xmax), y0); ctx.moveTo(x0, Z(zmin)); ctx.lineTo(x0, Z(zmax)); ctx.stroke();
+  const sx = niceStep(xmax - xmin || 1), sz = niceStep(zmax - zmin || 1);
+  ctx.textAlign = "center"; ctx.textBaseline = "top";
+  for (let v = Math.ceil(xmin / sx) * sx; v <= xmax + 1e-9; v += sx) {
+    ctx.beginPath(); ctx.moveTo(X(v), y0); ctx.lineTo(X(v), y0 + 4); ctx.stroke(); ctx.fillText(fmt(v, 3), X(v), y0 + 5);
+  }
+  ctx.fillText(xLabel, (X(xmin) + X(xmax)) / 2, y0 + 18);
+  ctx.textAlign = "right"; ctx.textBaseline = "middle";
+  for (let v = Math.ceil(zmin / sz) * sz; v <= zmax + 1e-9; v += sz) {
+    ctx.beginPath(); ctx.moveTo(x0, Z(v)); ctx.lineTo(x0 - 4, Z(v)); ctx.stroke(); ctx.fillText(fmt(v, 3), x0 - 6, Z(v));
+  }
+  ctx.save(); ctx.translate(10, (Z(zmin) + Z(zmax)) / 2); ctx.rotate(-Math.PI / 2); ctx.textAlign = "center"; ctx.fillText(zLabel, 0, 0); ctx.restore();
+  $("#snapshot").dataset.axes = `${xLabel}|${zLabel}|${fmt(sx, 3)}`;
+}
+
 /* ------------------------------------------------------------ compare ---- */
-const compareState = { probesByJob: {}, references: [] };
+const compareState = { probesByJob: {}, references: [], order: [] };
 async function showCompare() {
   try {
     const [page, refs] = await Promise.all([api("/jobs?limit=100&status=succeeded"), api("/references")]);
     compareState.references = refs;
+    compareState.order = [];
     $("#compare-jobs").replaceChildren(...(page.data.length ? page.data.map(job => el("li", {},
-      el("label", {}, el("input", { type: "checkbox", value: job.id, "data-name": job.name, onchange: updateProbeChoices }),
-        `${job.name} · ${job.id.slice(0, 8)} · ${new Date(job.created_at + "Z").toLocaleString()}`)))
+      el("label", {}, el("input", { type: "checkbox", value: job.id, "data-name": job.name, onchange: ev => {
+          compareState.order = compareState.order.filter(id => id !== job.id);
+          if (ev.target.checked) compareState.order.push(job.id);   // the first checked is the base
+          updateProbeChoices();
+        } }),
+        `${job.name} · ${job.id.slice(0, 8)}${job.changes && Object.keys(job.changes).length ? ` · ${changesText(job.changes)}` : ""} · ${new Date(job.created_at + "Z").toLocaleString()}`,
+        tagBadges(job.tags))))
       : [el("li", { class: "muted" }, "No finished jobs yet.")]));
     const refSel = $("#compare-reference");
     refSel.replaceChildren(el("option", { value: "" }, "none"), ...refs.map(r => el("option", { value: r.name }, r.title)));
@@ -590,9 +706,8 @@ async function showCompare() {
   } catch (e) { reportError(e); }
 }
 async function updateProbeChoices() {
-  const ids = [...document.querySelectorAll("#compare-jobs input:checked")].map(i => i.value);
   const names = new Set();
-  for (const id of ids) {
+  for (const id of compareState.order) {
     if (!compareState.probesByJob[id]) compareState.probesByJob[id] = Object.keys(await api(`/jobs/${id}/probes`).catch(() => ({})));
     compareState.probesByJob[id].forEach(n => names.add(n));
   }
@@ -602,9 +717,15 @@ async function updateProbeChoices() {
   sel.replaceChildren(...[...names].sort().map(n => el("option", { value: n }, n)));
   if (names.has(keep)) sel.value = keep;
 }
+function clearCompare() {
+  $("#compare-body").replaceChildren(); $("#compare-plot").replaceChildren(); $("#compare-base").textContent = "";
+  $("#compare-note").hidden = true;
+}
+function compareLabel(s) { return s.changes && Object.keys(s.changes).length ? `${s.label} (${changesText(s.changes)})` : s.label; }
 $("#compare-reference").addEventListener("change", updateProbeChoices);
 $("#compare-button").addEventListener("click", async () => {
-  const ids = [...document.querySelectorAll("#compare-jobs input:checked")].map(i => i.value);
+  clearCompare();
+  const ids = compareState.order;
   if (!ids.length) { showBanner("Pick at least one job to compare."); return; }
   const q = new URLSearchParams();
   ids.forEach(id => q.append("job", id));
@@ -612,16 +733,53 @@ $("#compare-button").addEventListener("click", async () => {
   if ($("#compare-reference").value) q.set("reference", $("#compare-reference").value);
   try {
     const res = await api(`/compare?${q}`);
-    $("#compare-base").textContent = `Differences against ${res.base}, on its sampling times where the series overlap.`;
+    const vu = res.value_units, tu = res.time_units, unit = vu === "-" ? "" : vu;
+    $("#compare-base").textContent = `Differences against ${res.base}, on its sampling times where the series overlap; values in ${vu}, times in ${tu}.`;
+    $("#compare-head").replaceChildren(el("tr", {}, ...["Series", "Samples", `Peak [${vu}]`, `Peak time [${tu}]`, `RMS diff. [${vu}]`,
+      `Peak diff. [${vu}]`, `Peak-time diff. [${tu}]`].map(h => el("th", {}, h))));
+    const tUnit = tu === "s" ? "s" : "";
     $("#compare-body").replaceChildren(...res.series.map(s => el("tr", {},
-      el("td", {}, s.label), el("td", { class: "num" }, s.samples), el("td", { class: "num" }, fmt(s.peak)),
-      el("td", { class: "num" }, fmt(s.peak_time)), el("td", { class: "num" }, s.label === res.base ? "base" : fmt(s.rms_difference)),
-      el("td", { class: "num" }, s.label === res.base ? "" : fmt(s.peak_difference)),
-      el("td", { class: "num" }, s.label === res.base ? "" : fmt(s.peak_time_difference)))));
-    const box = $("#compare-plot"); box.replaceChildren();
-    const units = res.series[0].units;
-    const { plot } = makePlot(box, `${res.probe}: ${res.series.length} series`, units, res.series.map(s => s.label));
+      el("td", {}, compareLabel(s)), el("td", { class: "num" }, s.samples), el("td", { class: "num" }, withUnits(s.peak, unit)),
+      el("td", { class: "num" }, withUnits(s.peak_time, tUnit)), el("td", { class: "num" }, s.label === res.base ? "base" : withUnits(s.rms_difference, unit)),
+      el("td", { class: "num" }, s.label === res.base ? "" : withUnits(s.peak_difference, unit)),
+      el("td", { class: "num" }, s.label === res.base ? "" : withUnits(s.peak_time_difference, tUnit)))));
+    if (res.note) {
+      const note = $("#compare-note");
+      note.textContent = `Nothing to plot: ${res.note}.`; note.hidden = false;
+      return;
+    }
+    const { plot } = makePlot($("#compare-plot"), `${res.probe}: ${res.series.length} series`, vu, res.series.map(compareLabel), { xLabel: tu });
     plot.setData([res.time, ...res.series.map(s => s.values)]);
+  } catch (e) { clearCompare(); reportError(e); }
+});
+
+/* ------------------------------------------------------------- tokens ---- */
+async function showTokens() {
+  try {
+    const me = await api("/me");
+    $("#me-summary").textContent = `signed in as ${me.name}${me.is_admin ? " (admin)" : ""} · ${fmt(me.used_bytes / 2 ** 20, 3)} MiB of ${fmt(me.quota_bytes / 2 ** 30, 3)} GiB used`;
+    $("#token-user").hidden = !me.is_admin; $("#tokens-all-label").hidden = !me.is_admin;
+    const list = await api(`/tokens${me.is_admin && $("#tokens-all").checked ? "?all=true" : ""}`);
+    const when = d => d ? new Date(d + "Z").toLocaleString() : "never";
+    $("#tokens-body").replaceChildren(...list.map(t => el("tr", { "data-token": t.id },
+      el("td", {}, t.user), el("td", {}, t.label || "–"), el("td", {}, when(t.created_at)), el("td", {}, when(t.last_used_at)),
+      el("td", {}, t.revoked ? "revoked" : "active"),
+      el("td", {}, t.revoked ? "" : el("button", { type: "button", class: "small danger", "data-action": "revoke", onclick: async () => {
+        try { await api(`/tokens/${t.id}`, { method: "DELETE" }); showTokens(); } catch (e) { reportError(e); }
+      } }, "Revoke")))));
+  } catch (e) { reportError(e); }
+}
+$("#tokens-all").addEventListener("change", showTokens);
+$("#token-create").addEventListener("submit", async ev => {
+  ev.preventDefault();
+  const body = { label: $("#token-label").value.trim() };
+  if (!$("#token-user").hidden && $("#token-user").value.trim()) body.user = $("#token-user").value.trim();
+  try {
+    const t = await api("/tokens", { method: "POST", body });
+    const box = $("#token-new");
+    box.replaceChildren(`New token for ${t.user} (shown once): `, el("code", { "data-testid": "token-value" }, t.token));
+    box.hidden = false;
+    showTokens();
   } catch (e) { reportError(e); }
 });
 

@@ -2,12 +2,21 @@
 
 The runner is Celery-free so tests can drive it directly; ``worker.tasks`` wraps it in a task.
 
-- *Claim*: an atomic update moves the job from ``queued`` to ``running`` with a lease; a run
-  that cannot claim (already running elsewhere, finished, cancelled) does nothing. A thread renews
-  the lease while the engine runs; if the process dies the lease lapses and the API re-queues
-  the job.
-- *Resume*: a job folder with a checkpoint continues from it (a re-queued job loses at most the
-  work since its last checkpoint); probe samples already in the stream are not published again.
+- *Claim*: an atomic update moves the job from ``queued`` to ``running`` and makes this run its
+  attempt ``n`` (``attempts`` + 1) with a lease; a run that cannot claim (already running
+  elsewhere, finished, cancelled) does nothing.
+- *Fencing*: every later write to the job's row names the attempt (``attempts == n``, status
+  ``running``), so it lands only while this run owns the job. A thread renews the lease every
+  quarter of ``SPH_LEASE_S``; when a renewal finds the job taken over, or no renewal succeeded
+  for a whole lease (the process was stopped, the database unreachable), the run is abandoned
+  at its next step: the engine stops without writing its results, no event is published, the
+  final status is not written. The run's files are only ever in its own attempt folder
+  (``server.storage``), so nothing it wrote before can reach the attempt that took over.
+- *Resume*: an attempt starts from the newest checkpoint of the earlier attempts, or of the
+  parent job for a continuation (extend, restart); probe samples already in the stream are not
+  published again.
+- *Events* go through :class:`worker.publisher.EventPublisher`: a stream outage never stops or
+  fails the run.
 - *Cancel*: the engine asks ``should_stop`` between steps; the runner answers from the database's
   ``cancel_requested`` flag (read at most every 0.5 s), and stops a job that has run longer
   than ``max_job_seconds`` (it ends ``failed``, its partial results kept).
@@ -26,9 +35,11 @@ import traceback
 from sqlalchemy import update
 
 from engine.case import case_from_dict
-from engine.run import Callbacks, Simulation
+from engine.run import Abandoned, Callbacks, Simulation
+from server import storage
 from server.db import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, Database, Job, now
 from server.streams import EventStream, probe_counts
+from worker.publisher import EventPublisher
 
 log = logging.getLogger("sph.worker")
 
@@ -45,10 +56,13 @@ class JobRunner:
         self.job_id, self.settings, self.db, self.stream = job_id, settings, db, stream
         self.name = worker_name()
         self.on_claimed = on_claimed
+        self.attempt = 0
+        self.events: EventPublisher | None = None
         self._stop = threading.Event()
+        self._renewed = time.monotonic()
+        self._lost = False
         self._cancel_seen = 0.0
         self._cancelled = False
-        self._last_progress = 0.0
         self._started = time.monotonic()
         self._timed_out = False
 
@@ -58,21 +72,52 @@ class JobRunner:
 
     def claim(self) -> bool:
         with self.db.session() as s, s.begin():
-            res = s.execute(update(Job).where(Job.id == self.job_id, Job.status == QUEUED,
-                                              Job.cancel_requested.is_(False)).values(
-                status=RUNNING, attempts=Job.attempts + 1, worker=self.name,
-                lease_until=self._lease(), started_at=now()))
-            return res.rowcount == 1
+            job = s.get(Job, self.job_id)
+            if job is None:
+                return False
+            attempt = job.attempts + 1
+            res = s.execute(update(Job).where(
+                Job.id == self.job_id, Job.status == QUEUED, Job.attempts == job.attempts,
+                Job.cancel_requested.is_(False)).values(
+                status=RUNNING, attempts=attempt, worker=self.name, lease_until=self._lease(),
+                started_at=now()))
+        if res.rowcount == 1:
+            self.attempt, self._renewed = attempt, time.monotonic()
+        return res.rowcount == 1
+
+    def _owned(self, s, **values) -> bool:
+        """Update the job's row only while this attempt owns it; False when it does not."""
+        res = s.execute(update(Job).where(
+            Job.id == self.job_id, Job.attempts == self.attempt, Job.worker == self.name,
+            Job.status == RUNNING).values(**values))
+        return res.rowcount == 1
 
     def _renew_lease(self):
         while not self._stop.wait(self.settings.lease_s / 4):
-            with self.db.session() as s, s.begin():
-                s.execute(update(Job).where(Job.id == self.job_id, Job.worker == self.name,
-                                            Job.status == RUNNING).values(
-                    lease_until=self._lease()))
+            try:
+                with self.db.session() as s, s.begin():
+                    owned = self._owned(s, lease_until=self._lease())
+            except Exception as exc:   # the database may be away: the lease clock decides
+                log.warning("job %s: lease renewal failed (%s)", self.job_id, exc)
+                continue
+            if not owned:
+                self._lose("the job was taken over (lease lapsed or re-queued)")
+                return
+            self._renewed = time.monotonic()
+
+    def _lose(self, why: str):
+        if not self._lost:
+            log.error("job %s attempt %d: %s; abandoning the run", self.job_id, self.attempt, why)
+        self._lost = True
+        if self.events is not None:
+            self.events.abandon()
 
     def _should_stop(self) -> bool:
         t = time.monotonic()
+        if t - self._renewed > self.settings.lease_s:
+            self._lose(f"no lease renewal for {t - self._renewed:.1f} s")
+        if self._lost:
+            raise Abandoned(self.job_id)
         if t - self._started > self.settings.max_job_seconds:
             self._timed_out = True
             return True
@@ -85,9 +130,11 @@ class JobRunner:
 
     def _on_progress(self, p):
         with self.db.session() as s, s.begin():
-            s.execute(update(Job).where(Job.id == self.job_id).values(
-                sim_time=p.time, steps=p.step, eta_s=p.eta_s, n_particles=p.particles))
-        self.stream.append(self.job_id, "progress", {
+            if not self._owned(s, sim_time=p.time, steps=p.step, eta_s=p.eta_s,
+                               n_particles=p.particles):
+                self._lose("the job was taken over")
+                return
+        self.events.append("progress", {
             "time": p.time, "t_end": p.t_end, "steps": p.step, "particles": p.particles,
             "excluded": p.n_excluded, "eta_s": p.eta_s})
 
@@ -97,58 +144,100 @@ class JobRunner:
             log.info("job %s not claimable (taken, finished or cancelled)", self.job_id)
             return None
         if self.on_claimed:
-            self.on_claimed(self.job_id)
+            try:
+                self.on_claimed(self.job_id)
+            except Exception as exc:   # a broker outage must not stop a claimed job
+                log.warning("job %s: on_claimed failed (%s)", self.job_id, exc)
         with self.db.session() as s:
             job = s.get(Job, self.job_id)
-            case_data, backend, attempt = job.case, job.backend, job.attempts
-        self.stream.append(self.job_id, "status", {"status": RUNNING, "attempt": attempt,
-                                                   "worker": self.name})
+            parent = s.get(Job, job.parent_id) if job.parent_id else None
+        self.events = EventPublisher(self.stream, self.job_id, f"{self.name}/{self.attempt}")
+        self.events.append("status", {"status": RUNNING, "attempt": self.attempt,
+                                      "worker": self.name})
         renew = threading.Thread(target=self._renew_lease, daemon=True)
         renew.start()
+        folder = storage.attempt_folder(self.settings.jobs_dir, self.job_id, self.attempt)
         final = {}
         try:
-            status, verdict, message, timings = self._simulate(case_data, backend)
+            parent_folder = storage.current_folder(self.settings.jobs_dir, parent) \
+                if parent else None
+            storage.prepare_attempt(folder, storage.resume_source(
+                self.settings.jobs_dir, self.job_id, self.attempt, parent_folder))
+            status, verdict, message, timings = self._simulate(job, folder)
             if self._timed_out:
                 status, message = FAILED, (
                     f"stopped after the server's limit of {self.settings.max_job_seconds:g} s "
                     f"of run time (SPH_MAX_JOB_SECONDS); partial results kept; {message}")
             final = {"sim_time": timings.pop("t_reached"), "steps": timings["steps"],
                      "eta_s": 0.0}
+        except Abandoned:
+            return self._abandoned()
         except Exception as exc:  # an engine or I/O failure ends the job, it does not hang
             log.error("job %s failed:\n%s", self.job_id, traceback.format_exc())
             status, verdict, message, timings = FAILED, "error", f"{type(exc).__name__}: {exc}", {}
         finally:
             self._stop.set()
+        storage.keep_one_copy(folder)
+        root = storage.job_root(self.settings.jobs_dir, self.job_id)
         with self.db.session() as s, s.begin():
-            s.execute(update(Job).where(Job.id == self.job_id).values(
-                status=status, verdict=verdict, message=message, timings=timings,
-                finished_at=now(), lease_until=None, **final))
-        self.stream.append(self.job_id, "status", {"status": status, "verdict": verdict,
-                                                   "message": message})
+            owned = not self._lost and self._owned(
+                s, status=status, verdict=verdict, message=message, timings=timings,
+                finished_at=now(), lease_until=None,
+                storage_bytes=storage.folder_bytes(folder), **final)
+        if not owned:
+            return self._abandoned()
+        storage.remove_other_attempts(root, self.attempt)
+        self.events.append("status", {"status": status, "verdict": verdict, "message": message})
+        self.events.close(self.settings.event_flush_s)
         return status
 
-    def _simulate(self, case_data, backend):
-        out = self.settings.jobs_dir / self.job_id
-        published = probe_counts(self.stream, self.job_id)
+    def _abandoned(self) -> None:
+        """The run lost the job: publish nothing, write nothing; its folder is scratch that
+        the owning attempt removes when it ends (or here, if that already happened)."""
+        self._lose("abandoned")
+        with self.db.session() as s:
+            job = s.get(Job, self.job_id)
+        if job is None or (job.attempts > self.attempt and job.status not in (QUEUED, RUNNING)):
+            storage.remove_other_attempts(
+                storage.job_root(self.settings.jobs_dir, self.job_id),
+                job.attempts if job else -1)
+        return None
+
+    def _published_counts(self) -> dict[str, int]:
+        """Samples the stream already has per probe, waiting out a stream outage."""
+        delay = 0.2
+        while True:
+            try:
+                return probe_counts(self.stream, self.job_id)
+            except Exception as exc:   # the stream is away: the lease keeps the job ours
+                log.warning("job %s: event stream unreachable (%s); retrying", self.job_id, exc)
+                if self._lost:
+                    raise Abandoned(self.job_id) from None
+                time.sleep(delay)
+                delay = min(2 * delay, 5.0)
+
+    def _simulate(self, job, folder):
+        published = self._published_counts()
 
         def on_probe(name, index, t, value):
             if index >= published.get(name, 0):
-                self.stream.append(self.job_id, "probe", {"probe": name, "index": index,
-                                                          "t": t, "value": value})
+                self.events.append("probe", {"probe": name, "index": index, "t": t,
+                                             "value": value})
 
         def on_frame(index, t):
-            self.stream.append(self.job_id, "frame", {"index": index, "t": t})
+            self.events.append("frame", {"index": index, "t": t})
 
         cb = Callbacks(on_progress=self._on_progress, on_probe=on_probe, on_frame=on_frame,
                        should_stop=self._should_stop, progress_every_s=0.5)
         kwargs = dict(threads=self.settings.cpu_threads,
                       checkpoint_every=self.settings.checkpoint_every_s,
                       max_particles=self.settings.max_particles, callbacks=cb)
-        if (out / "checkpoint" / "host.json").exists():
-            sim = Simulation.resume(out, backend, **kwargs)
-        else:
-            sim = Simulation(case_from_dict(case_data), out, backend, **kwargs)
-        report = sim.run()
+        if storage.has_checkpoint(folder):
+            sim = Simulation.resume(folder, job.backend, **kwargs)
+        else:   # VTK is built from result.h5 on request: one copy of the frames
+            case = case_from_dict({**job.case, "output": {**job.case["output"], "vtk": False}})
+            sim = Simulation(case, folder, job.backend, **kwargs)
+        report = sim.run(t_end=job.t_end)
         timings = {"wall_time_s": report.wall_time_s, "setup_time_s": report.setup_time_s,
                    "compile_time_s": report.compile_time_s, "run_time_s": report.run_time_s,
                    "particle_steps_per_s": report.particle_steps_per_s,

@@ -16,7 +16,8 @@ from engine.case.base import AXES, TANK_FACES, CaseError, StrictModel, Vector
 from engine.case.loading import (apply_overrides, case_from_dict, errors_from_validation,
                                  load_case, parse_case_text)
 from engine.case.model import Case, Geometry
-from engine.case.probes import KineticEnergyProbe, PressureProbe, Probe, WaterHeightProbe
+from engine.case.probes import (KineticEnergyProbe, PressureProbe, Probe, SurgeFrontProbe,
+                                WaterHeightProbe)
 from engine.case.settings import (FRAME_FIELDS, DensityDiffusion, Domain, FluidProperties, Guards,
                                   Output, Physics, Resolution, SoundSpeed, Time)
 from engine.case.shapes import (BoxShape, FluidShape, PolygonShape, SolidShape, TankShape,
@@ -25,7 +26,8 @@ from engine.case.shapes import (BoxShape, FluidShape, PolygonShape, SolidShape, 
 __all__ = [
     "AXES", "TANK_FACES", "CaseError", "StrictModel", "Vector", "apply_overrides",
     "case_from_dict", "errors_from_validation", "load_case", "parse_case_text", "Case",
-    "Geometry", "KineticEnergyProbe", "PressureProbe", "Probe", "WaterHeightProbe",
+    "Geometry", "KineticEnergyProbe", "PressureProbe", "Probe", "SurgeFrontProbe",
+    "WaterHeightProbe",
     "FRAME_FIELDS", "DensityDiffusion", "Domain", "FluidProperties", "Guards", "Output",
     "Physics", "Resolution", "SoundSpeed", "Time", "BoxShape", "FluidShape", "PolygonShape",
     "SolidShape", "TankShape", "shape_bounds", "tank_outer_bounds",

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from engine.case.base import AXES, TANK_FACES
-from engine.case.probes import PressureProbe, WaterHeightProbe
+from engine.case.probes import PressureProbe, SurgeFrontProbe, WaterHeightProbe
 from engine.case.shapes import PolygonShape, TankShape, shape_bounds, tank_outer_bounds
 
 if TYPE_CHECKING:
@@ -105,6 +105,9 @@ def consistency_errors(case: Case) -> list[InitErrorDetails]:
         elif isinstance(probe, WaterHeightProbe):
             _check_vector(errors, ("probes", i, "position"), probe.position, dim - 1,
                           "horizontal position")
+        elif isinstance(probe, SurgeFrontProbe) and probe.axis == "y" and dim == 2:
+            errors.append(_err(("probes", i, "axis"), "is 'y', which a 2D case (x, z) has not",
+                               probe.axis))
     names = [p.name for p in case.probes]
     for i, name in enumerate(names):
         if names.index(name) != i:

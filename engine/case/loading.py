@@ -24,7 +24,8 @@ def _loc_to_field(loc) -> str:
 
 def _friendly(err: dict) -> dict[str, str]:
     loc = tuple(p for p in err["loc"] if p not in ("box", "polygon", "tank", "pressure",
-                                                   "water_height", "kinetic_energy"))
+                                                   "water_height", "kinetic_energy",
+                                                   "surge_front"))
     msg = err["msg"]
     kind = err["type"]
     if kind == "extra_forbidden":
@@ -46,11 +47,14 @@ def errors_from_validation(exc: ValidationError) -> list[dict[str, str]]:
 
 
 def case_from_dict(data: Any) -> Case:
-    """Validate a mapping into a :class:`Case`; raises :class:`CaseError` with per-field messages."""
+    """Validate a mapping into a :class:`Case`; raises :class:`CaseError` with per-field messages.
+
+    Types are strict, as the mapping would read in JSON: a number written as a string
+    (``dp: "0.002"``) is refused, not converted. YAML-only values (dates) arrive as strings."""
     if not isinstance(data, dict):
         raise CaseError([{"field": "case", "message": "must be a mapping of fields"}])
     try:
-        return Case.model_validate(data)
+        return Case.model_validate_json(json.dumps(data, default=str), strict=True)
     except ValidationError as exc:
         raise CaseError(errors_from_validation(exc)) from None
 

@@ -32,6 +32,26 @@ class KineticEnergyProbe(StrictModel):
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
 
 
-Probe = Annotated[Union[PressureProbe, WaterHeightProbe, KineticEnergyProbe],
+class SurgeFrontProbe(StrictModel):
+    """Leading edge of the fluid along a horizontal axis (a dam-break surge front).
+
+    Rule: the active fluid particles (those below ``z_max`` if given) are sorted along the axis,
+    in ``direction``; from the rearmost one, the front is the last particle reached before the
+    first gap wider than ``max_gap`` between neighbours along the axis, plus dp/2 (the edge of
+    its volume). Spray and drops ahead of that gap are not the front."""
+    type: Literal["surge_front"] = "surge_front"
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    axis: Literal["x", "y"] = Field("x", description="Horizontal axis of the front (y: 3D "
+                                                     "only). Default x.")
+    direction: Literal["increasing", "decreasing"] = Field(
+        "increasing", description="Way the front moves along the axis. Default increasing.")
+    z_max: float | None = Field(None, description="Only fluid below this elevation counts [m]; "
+                                                  "default: all.")
+    max_gap: float | None = Field(None, gt=0, description="Widest gap along the axis still "
+                                                          "connected [m]; default the kernel "
+                                                          "support 2h.")
+
+
+Probe = Annotated[Union[PressureProbe, WaterHeightProbe, KineticEnergyProbe, SurgeFrontProbe],
                   Field(discriminator="type")]
 

@@ -3,7 +3,8 @@ name: dam_break_2d
 description: >
   2D dam break of Martin & Moyce (1952) geometry: a water column a = 0.05715 m wide and 2a high
   against the back wall (x = 0) of a tank 10a long, released at t = 0. The surge front along the
-  bed is compared with the measured front positions (reference martin_moyce_1952).
+  bed (probe "front") is compared with the measured front positions (reference
+  martin_moyce_1952, in Z = x/a and T = t sqrt(2g/a)).
 dimension: 2
 resolution:
   dp: 0.0011430
@@ -23,3 +24,4 @@ probes:
   - {type: water_height, name: h_column, position: [0.01]}
   - {type: pressure, name: p_back_wall, position: [0.002, 0.01]}
   - {type: kinetic_energy, name: kinetic_energy}
+  - {type: surge_front, name: front, axis: x}

@@ -1,12 +1,14 @@
 """Measured reference data shipped with the engine (each folder's README gives its source).
 
-:func:`references` lists the datasets as named time series, in the units of the probes they
-compare with, for the service's ``/compare`` and ``/references``.
+:func:`references` lists the datasets as named time series for the service's ``/compare`` and
+``/references``. A dataset published in dimensionless form carries its own scales
+(:class:`Scaling`): a probe series in SI units is divided by them before it is compared.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from importlib import resources
 
@@ -27,6 +29,23 @@ def martin_moyce_front() -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class Scaling:
+    """How a dimensionless dataset was made: ``time = t / time_scale_s``, ``value = v / value_scale``
+    for a probe measured in ``si_units``; the labels say it in the dataset's own symbols."""
+    time_scale_s: float
+    value_scale: float
+    si_units: str
+    time_label: str
+    value_label: str
+
+
+# Martin & Moyce's column width a = 2.25 in: T = t sqrt(2 g / a), Z = x / a.
+MM_A, MM_G = 0.05715, 9.81
+MARTIN_MOYCE = Scaling(math.sqrt(MM_A / (2 * MM_G)), MM_A, "m", "T = t sqrt(2g/a)",
+                       f"Z = x/a (a = {MM_A} m)")
+
+
+@dataclass(frozen=True)
 class Reference:
     name: str
     title: str
@@ -36,6 +55,7 @@ class Reference:
     file: str
     time_column: str
     time_units: str = "s"
+    scaling: Scaling | None = None
 
     def load(self, series: str) -> tuple[np.ndarray, np.ndarray]:
         header, data = _read_csv(self.folder, self.file)
@@ -43,9 +63,15 @@ class Reference:
         return data[:, header.index(self.time_column)], data[:, header.index(column)]
 
     def describe(self) -> dict:
-        return {"name": self.name, "title": self.title, "source": self.source,
-                "time_units": self.time_units,
-                "series": {k: {"units": u} for k, (_, u) in self.series.items()}}
+        out = {"name": self.name, "title": self.title, "source": self.source,
+               "time_units": self.time_units,
+               "series": {k: {"units": u} for k, (_, u) in self.series.items()}}
+        if self.scaling is not None:
+            sc = self.scaling
+            out["scaling"] = {"time_scale_s": sc.time_scale_s, "value_scale": sc.value_scale,
+                              "si_units": sc.si_units, "time_label": sc.time_label,
+                              "value_label": sc.value_label}
+        return out
 
 
 REFERENCES = {
@@ -62,7 +88,8 @@ REFERENCES = {
         Reference("martin_moyce_1952", "Dam-break surge front, Martin & Moyce (1952)",
                   "Martin and Moyce, Phil. Trans. R. Soc. A 244 (1952) 312-324",
                   {"front": ("Z_over_a", "-")},
-                  "martin_moyce_1952", "front_a2.25in.csv", "T_eq_t_sqrt_2g_over_a", "-"),
+                  "martin_moyce_1952", "front_a2.25in.csv", "T_eq_t_sqrt_2g_over_a", "-",
+                  MARTIN_MOYCE),
     )
 }
 

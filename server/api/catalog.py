@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query
 from engine.presets import preset_dict, preset_names
 from engine.refdata import REFERENCES, references
 from server.api.jobs import _probe_series
-from server.compare import compare_series
+from server.compare import UnitsMismatch, check_units, compare_series, to_reference_units
 from server.deps import ServicesDep, UserDep
 from server.jobs import ApiError, resolve_case, validate_case
 from server.schemas import CaseCheck, ErrorResponse, JobCreate
@@ -42,7 +42,8 @@ def list_references():
 @router.post("/cases/check", response_model=CaseCheck, responses={401: {"model": ErrorResponse}})
 def check_case(body: JobCreate, services: ServicesDep, user: UserDep):
     """Validate a case as a submission would, without queueing it: every bad field, the
-    particle counts and a memory estimate (the web form calls this as the user types)."""
+    particle counts, a memory estimate and a run-time estimate per worker kind (the web form
+    calls this as the user types)."""
     from engine.cli import _memory_estimate
     try:
         data, _ = resolve_case(body)
@@ -52,7 +53,8 @@ def check_case(body: JobCreate, services: ServicesDep, user: UserDep):
             raise
         return {"valid": False, "errors": exc.detail}
     return {"valid": True, "errors": [], "particles": counts,
-            "memory_bytes": _memory_estimate(case, counts)}
+            "memory_bytes": _memory_estimate(case, counts),
+            "estimate": services.jobs.estimate(case, counts)}
 
 
 @router.get("/compare", responses={401: {"model": ErrorResponse}, 404: {"model": ErrorResponse},
@@ -62,10 +64,12 @@ def compare(services: ServicesDep, user: UserDep,
             job: Annotated[list[str], Query(max_length=10)] = [],
             reference: Annotated[str | None, Query(max_length=80)] = None):
     """One probe's series from several jobs (and a reference dataset) on a common time base,
-    with RMS, peak-value and peak-time differences against the reference, or the first job."""
+    with RMS, peak-value and peak-time differences against the reference, or the first job.
+    Series in different units are refused (422); a dimensionless reference (Martin & Moyce:
+    Z = x/a, T = t sqrt(2g/a)) gets the jobs' series in its own units."""
     if not job:
         raise ApiError(422, [{"field": "job", "message": "give at least one job id"}])
-    series = []
+    ref, series = None, []
     if reference is not None:
         ref = REFERENCES.get(reference)
         if ref is None:
@@ -84,7 +88,16 @@ def compare(services: ServicesDep, user: UserDep,
             raise ApiError(422, [{"field": "probe", "message":
                                   f"job {job_id} has no probe {probe!r}"}])
         series.append({"label": f"{j.name}:{j.id[:8]}", "job": j.id, "time": s["time"],
-                       "value": s["value"], "units": s["units"]})
+                       "value": s["value"], "units": s["units"], "changes": j.changes or {}})
+    try:
+        if ref is not None and ref.scaling is not None:
+            series[1:] = [to_reference_units(s, ref.scaling) for s in series[1:]]
+        check_units(series)
+    except UnitsMismatch as exc:
+        raise ApiError(422, [{"field": "probe", "message": f"cannot compare: {exc}"}]) from None
     result = compare_series(series)
     result["probe"] = probe
+    scaling = ref.scaling if ref is not None else None
+    result["time_units"] = scaling.time_label if scaling else "s"
+    result["value_units"] = scaling.value_label if scaling else series[0]["units"]
     return result

@@ -9,54 +9,87 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import anyio
-import h5py
 import numpy as np
 from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import FileResponse
 from sse_starlette.sse import EventSourceResponse
+from starlette.background import BackgroundTask
 
-from engine.io_hdf5 import frame_file, frame_name, read_probes
+from engine.io_hdf5 import read_probes
 from engine.probes import write_probes_csv
-from server import files
+from server import files, storage
 from server.db import TERMINAL
 from server.deps import ServicesDep, UserDep
 from server.jobs import ApiError, job_public
-from server.schemas import ErrorResponse, FileInfo, JobCreate, JobPublic, JobsPublic
+from server.schemas import (ErrorResponse, ExtendBody, FileInfo, JobCreate, JobPublic,
+                            JobsPublic, Tag, TagsBody)
 
 router = APIRouter(tags=["jobs"])
 ERRORS = {401: {"model": ErrorResponse}, 404: {"model": ErrorResponse},
           422: {"model": ErrorResponse}}
+SUBMIT_ERRORS = {**ERRORS, 409: {"model": ErrorResponse}, 429: {"model": ErrorResponse}}
 EVENT_ID = re.compile(r"^\d{1,20}(-\d{1,20})?$")
+YAML_BODY = {"requestBody": {"content": {"application/yaml": {"schema": {
+    "$ref": "#/components/schemas/JobCreate"}}}}}
 
 
-@router.post("/jobs", status_code=201, response_model=JobPublic,
-             responses={**ERRORS, 429: {"model": ErrorResponse}, 200: {"model": JobPublic}})
+def _public(services, job) -> dict:
+    return job_public(job, queue_position=services.jobs.queue_position(job))
+
+
+@router.post("/jobs", status_code=201, response_model=JobPublic, openapi_extra=YAML_BODY,
+             responses={**SUBMIT_ERRORS, 200: {"model": JobPublic}})
 def submit_job(body: JobCreate, services: ServicesDep, user: UserDep, response: Response,
                idempotency_key: Annotated[str | None, Header(max_length=200)] = None):
-    """Queue a case (the engine's schema) or a preset with overrides. With an
-    ``Idempotency-Key`` a retried submission returns the job the first one made (status 200)."""
+    """Queue a case (the engine's schema) or a preset with overrides, as JSON or YAML
+    (``Content-Type: application/yaml``). The answer carries a run-time estimate and the
+    job's place in its queue. With an ``Idempotency-Key`` a retried submission returns the job
+    the first one made (status 200)."""
     job, created = services.jobs.submit(user, body, idempotency_key)
     if not created:
         response.status_code = 200
     response.headers["Location"] = f"/api/v1/jobs/{job.id}"
-    return job_public(job)
+    return _public(services, job)
 
 
 @router.get("/jobs", response_model=JobsPublic, responses=ERRORS)
 def list_jobs(services: ServicesDep, user: UserDep,
               status: Literal["queued", "running", "succeeded", "failed", "cancelled"] | None
-              = None, limit: Annotated[int, Query(ge=1, le=200)] = 50,
+              = None, tag: Tag | None = None, limit: Annotated[int, Query(ge=1, le=200)] = 50,
               offset: Annotated[int, Query(ge=0, le=10**9)] = 0):
-    """The caller's jobs, newest first."""
-    rows, count = services.jobs.list(user, status, limit, offset)
+    """The caller's jobs, newest first; ``status`` and ``tag`` filter them."""
+    rows, count = services.jobs.list(user, status, limit, offset, tag)
     return {"data": [job_public(j) for j in rows], "count": count, "limit": limit,
             "offset": offset}
 
 
 @router.get("/jobs/{job_id}", response_model=JobPublic, responses=ERRORS)
 def get_job(job_id: str, services: ServicesDep, user: UserDep):
-    """Status, progress (simulated time / end time, steps, particles, ETA), verdict, timings."""
-    return job_public(services.jobs.get(user, job_id))
+    """Status, progress (simulated time / end time, steps, particles, ETA), verdict, timings,
+    the parameters that differ from its preset, tags, its estimate and place in the queue."""
+    return _public(services, services.jobs.get(user, job_id))
+
+
+@router.patch("/jobs/{job_id}", response_model=JobPublic, responses=ERRORS)
+def tag_job(job_id: str, body: TagsBody, services: ServicesDep, user: UserDep):
+    """Replace the job's tags."""
+    return _public(services, services.jobs.set_tags(user, job_id, body.tags))
+
+
+@router.post("/jobs/{job_id}/extend", status_code=201, response_model=JobPublic,
+             responses=SUBMIT_ERRORS)
+def extend_job(job_id: str, body: ExtendBody, services: ServicesDep, user: UserDep):
+    """A new job that continues this finished one from its last checkpoint to a later end time
+    (``parent_id`` links them; probes and frames continue without a gap or a repeat)."""
+    return _public(services, services.jobs.continue_job(user, job_id, "extend", body.t_end))
+
+
+@router.post("/jobs/{job_id}/restart", status_code=201, response_model=JobPublic,
+             responses=SUBMIT_ERRORS)
+def restart_job(job_id: str, services: ServicesDep, user: UserDep):
+    """A new job that continues this cancelled or failed one from its last checkpoint to its
+    end time."""
+    return _public(services, services.jobs.continue_job(user, job_id, "restart"))
 
 
 @router.post("/jobs/{job_id}/cancel", response_model=JobPublic,
@@ -91,7 +124,11 @@ async def job_events(job_id: str, request: Request, services: ServicesDep, user:
     async def stream():
         nonlocal cursor
         while not await request.is_disconnected():
-            batch = await anyio.to_thread.run_sync(services.stream.read, job_id, cursor, 1.0)
+            try:
+                batch = await anyio.to_thread.run_sync(services.stream.read, job_id, cursor, 1.0)
+            except Exception:   # the stream is away (Redis restarting): keep the client waiting
+                await anyio.sleep(1.0)
+                continue
             for eid, kind, data in batch:
                 cursor = eid
                 yield {"id": eid, "event": kind, "data": json.dumps(data)}
@@ -102,20 +139,25 @@ async def job_events(job_id: str, request: Request, services: ServicesDep, user:
 
 
 def _folder(services, job) -> Path:
-    return services.settings.jobs_dir / job.id
+    return storage.current_folder(services.settings.jobs_dir, job)
 
 
 def _probe_series(services, job) -> dict:
-    """Probe series: from result.h5 once written, else what the stream has published."""
-    result = _folder(services, job) / "result.h5"
+    """Probe series: from result.h5 once written, else the current attempt's checkpoint
+    (earlier attempts, or the parent of a continuation) and what the stream has published."""
+    folder = _folder(services, job)
+    result = folder / "result.h5"
     if job.status in TERMINAL and result.exists():
         return {k: {"type": v["type"], "units": v["units"], "time": v["time"].tolist(),
                     "value": v["value"].tolist()} for k, v in read_probes(result).items()}
     from engine.case import case_from_dict
     from engine.probes import probe_units
     case = case_from_dict(job.case)
-    out = {p.name: {"type": p.type, "units": probe_units(p, case.dimension), "time": [],
-                    "value": []} for p in case.probes}
+    saved = json.loads((folder / storage.CHECKPOINT).read_text())["series"] \
+        if storage.has_checkpoint(folder) else {}
+    out = {p.name: {"type": p.type, "units": probe_units(p, case.dimension),
+                    "time": list(saved.get(p.name, [[], []])[0]),
+                    "value": list(saved.get(p.name, [[], []])[1])} for p in case.probes}
     after = None
     while batch := services.stream.read(job.id, after):
         for eid, kind, data in batch:
@@ -149,7 +191,7 @@ def job_files(job_id: str, services: ServicesDep, user: UserDep):
     out = []
     for name in files.available(folder):
         path = folder / name
-        out.append({"name": name, "size": path.stat().st_size if path.exists() else None,
+        out.append({"name": name, "size": None if name in files.BUILT else path.stat().st_size,
                     "content_type": files.FILES[name],
                     "url": f"/api/v1/jobs/{job.id}/files/{name}"})
     return out
@@ -159,23 +201,22 @@ def job_files(job_id: str, services: ServicesDep, user: UserDep):
 def job_file(job_id: str, name: str, services: ServicesDep, user: UserDep):
     """Download one file (``Content-Disposition: attachment``)."""
     job = services.jobs.get(user, job_id)
-    path = files.resolve(_folder(services, job), name)
+    folder = _folder(services, job)
+    path = files.resolve(folder, name)
     if path is None:
         raise ApiError(404, f"no file {name!r} for this job")
-    return FileResponse(path, media_type=files.FILES[name],
+    cleanup = None
+    if name in files.BUILT:
+        path = storage.build_vtk_zip(folder)
+        cleanup = BackgroundTask(path.unlink)
+    return FileResponse(path, media_type=files.FILES[name], background=cleanup,
                         filename=f"{job.name or 'job'}-{job.id[:8]}-{name}")
 
 
 @router.get("/jobs/{job_id}/frames", responses=ERRORS)
 def job_frames(job_id: str, services: ServicesDep, user: UserDep):
     """Frames written so far: ``[{index, time}]``."""
-    job = services.jobs.get(user, job_id)
-    out = []
-    for p in sorted((_folder(services, job) / "frames").glob("frame_*.h5")):
-        with h5py.File(p, "r") as f:
-            out += [{"index": int(name), "time": float(g.attrs["time"])}
-                    for name, g in f["frames"].items()]
-    return out
+    return storage.frame_list(_folder(services, services.jobs.get(user, job_id)))
 
 
 @router.get("/jobs/{job_id}/frames/{index}", responses=ERRORS)
@@ -185,11 +226,9 @@ def job_frame(job_id: str, index: int, services: ServicesDep, user: UserDep,
     """One frame's particles for plotting: positions (x, z, and y in 3D), kind and a field,
     thinned evenly to at most ``max_points``."""
     job = services.jobs.get(user, job_id)
-    path = frame_file(_folder(services, job), index)
-    if not path.exists():
-        raise ApiError(404, f"no frame {index}")
-    with h5py.File(path, "r") as f:
-        g = f[f"frames/{frame_name(index)}"]
+    with storage.open_frame(_folder(services, job), index) as g:
+        if g is None:
+            raise ApiError(404, f"no frame {index}")
         t = float(g.attrs["time"])
         pos, kind = g["position"][...], g["kind"][...]
         if field == "speed":

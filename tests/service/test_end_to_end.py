@@ -125,7 +125,7 @@ def test_worker_killed_mid_run_resumes_elsewhere_without_lost_or_repeated_sample
         job = _submit(c, small_job(t_end=3.0)).json()
         wait_status(c, job["id"], {"running"})
         # Kill the worker once it has written a checkpoint (every 1 s of wall time here).
-        checkpoint = svc.folder / "data" / "jobs" / job["id"] / "checkpoint" / "host.json"
+        checkpoint = svc.folder / "data" / "jobs" / job["id"] / "attempt-1" / "checkpoint" / "host.json"
         wait_until(checkpoint.exists, 120, what="the first checkpoint")
         svc.kill_worker(first)
         assert c.get(f"/jobs/{job['id']}").json()["status"] == "running"

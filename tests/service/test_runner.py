@@ -32,7 +32,7 @@ def test_a_job_longer_than_the_server_limit_is_stopped_and_keeps_its_results(tmp
     with db.session() as session:
         job = session.get(Job, job_id)
     assert "SPH_MAX_JOB_SECONDS" in job.message and job.sim_time < 5.0
-    assert (s.jobs_dir / job_id / "result.h5").exists()
+    assert (s.jobs_dir / job_id / "attempt-1" / "result.h5").exists()
 
 
 def test_a_job_is_claimed_once(tmp_path):

@@ -1,0 +1,11 @@
+"""Alembic environment: migrations run on the connection :mod:`server.migrate` hands over."""
+
+from alembic import context
+
+from server.db import Base
+
+connection = context.config.attributes["connection"]
+context.configure(connection=connection, target_metadata=Base.metadata,
+                  render_as_batch=connection.dialect.name == "sqlite")
+with context.begin_transaction():
+    context.run_migrations()
