@@ -50,7 +50,7 @@ class Reference:
     name: str
     title: str
     source: str
-    series: dict[str, tuple[str, str]]   # series name -> (file column, units)
+    series: dict[str, tuple[str, str, str]]   # series name -> (file column, units, probe type)
     folder: str
     file: str
     time_column: str
@@ -59,13 +59,14 @@ class Reference:
 
     def load(self, series: str) -> tuple[np.ndarray, np.ndarray]:
         header, data = _read_csv(self.folder, self.file)
-        column, _ = self.series[series]
+        column = self.series[series][0]
         return data[:, header.index(self.time_column)], data[:, header.index(column)]
 
     def describe(self) -> dict:
         out = {"name": self.name, "title": self.title, "source": self.source,
                "time_units": self.time_units,
-               "series": {k: {"units": u} for k, (_, u) in self.series.items()}}
+               "series": {k: {"units": u, "probe_type": p} for k, (_, u, p) in
+                          self.series.items()}}
         if self.scaling is not None:
             sc = self.scaling
             out["scaling"] = {"time_scale_s": sc.time_scale_s, "value_scale": sc.value_scale,
@@ -78,16 +79,16 @@ REFERENCES = {
     r.name: r for r in (
         Reference("spheric_test2", "SPHERIC test 2: 3D dam break on a box (Kleefsman et al. 2005)",
                   "Kleefsman et al., J. Comput. Phys. 206 (2005) 363-393; SPHERIC distribution",
-                  {"P2": ("P2_Pa", "Pa"), "P5": ("P5_Pa", "Pa"), "H2": ("H2_m", "m"),
-                   "H4": ("H4_m", "m")},
+                  {"P2": ("P2_Pa", "Pa", "pressure"), "P5": ("P5_Pa", "Pa", "pressure"),
+                   "H2": ("H2_m", "m", "water_height"), "H4": ("H4_m", "m", "water_height")},
                   "spheric_test2", "experiment_P2_P5_H2_H4.csv", "time_s"),
         Reference("spheric_test10", "SPHERIC test 10: sloshing, low filling, sensor 1",
                   "Souto-Iglesias and Botia-Vera, SPHERIC benchmark 10; Delorme et al. 2009",
-                  {"sensor1": ("pressure_Pa", "Pa")},
+                  {"sensor1": ("pressure_Pa", "Pa", "pressure")},
                   "spheric_test10", "sensor1_pressure_exp.csv", "time_s"),
         Reference("martin_moyce_1952", "Dam-break surge front, Martin & Moyce (1952)",
                   "Martin and Moyce, Phil. Trans. R. Soc. A 244 (1952) 312-324",
-                  {"front": ("Z_over_a", "-")},
+                  {"front": ("Z_over_a", "-", "surge_front")},
                   "martin_moyce_1952", "front_a2.25in.csv", "T_eq_t_sqrt_2g_over_a", "-",
                   MARTIN_MOYCE),
     )

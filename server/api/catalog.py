@@ -87,6 +87,11 @@ def compare(services: ServicesDep, user: UserDep,
         if s is None:
             raise ApiError(422, [{"field": "probe", "message":
                                   f"job {job_id} has no probe {probe!r}"}])
+        if ref is not None and s["type"] != ref.series[probe][2]:
+            raise ApiError(422, [{"field": "probe", "message":
+                                  f"cannot compare: job {job_id}'s probe {probe!r} is a "
+                                  f"{s['type']} probe, reference {reference!r} measures "
+                                  f"{ref.series[probe][2]}"}])
         series.append({"label": f"{j.name}:{j.id[:8]}", "job": j.id, "time": s["time"],
                        "value": s["value"], "units": s["units"], "changes": j.changes or {}})
     try:

@@ -11,6 +11,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,10 +65,75 @@ class RedisServer:
         wait_until(up, 20, what="redis-server")
 
     def stop(self):
+        """SIGKILL: the abrupt way Redis goes away."""
         if self.proc is not None:
             self.proc.kill()
             self.proc.wait()
             self.proc = None
+
+    def shutdown(self):
+        """``SHUTDOWN NOSAVE``: the orderly way (clients see their connections closed)."""
+        with socket.create_connection(("127.0.0.1", self.port), 2) as s:
+            s.sendall(b"SHUTDOWN NOSAVE\r\n")
+        self.proc.wait(20)
+        self.proc = None
+
+
+class PostgresCluster:
+    """A private PostgreSQL cluster in a temporary folder on a free port, trust auth on
+    127.0.0.1 only: the tests need no access to (or configuration of) a system cluster. As
+    root, the server runs as the ``postgres`` user, which Debian's package creates."""
+
+    def __init__(self):
+        # Not under pytest's folder: that is root's alone, and the server runs as postgres.
+        self.folder = Path(tempfile.mkdtemp(prefix="sph-pg-"))
+        self.port, self.proc = free_port(), None
+        self.user = "postgres" if os.geteuid() == 0 else None
+
+    @property
+    def admin_url(self) -> str:
+        return f"postgresql+psycopg://postgres@127.0.0.1:{self.port}/postgres"
+
+    def _run(self, args, **kw):
+        if self.user:
+            args = ["runuser", "-u", self.user, "--"] + args
+        return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, **kw)
+
+    def start(self):
+        bins = sorted(Path("/usr/lib/postgresql").glob("*/bin/initdb"))
+        initdb = shutil.which("initdb") or (str(bins[-1]) if bins else None)
+        if initdb is None:
+            raise RuntimeError("PostgreSQL's initdb is not installed (scripts/system_deps.sh "
+                               "installs postgresql)")
+        data = self.folder / "pgdata"
+        if self.user:
+            shutil.chown(self.folder, self.user)
+        if self._run([initdb, "-D", str(data), "-U", "postgres", "--auth=trust",
+                      "--no-sync"]).wait() != 0:
+            raise RuntimeError(f"initdb failed in {data}")
+        postgres = str(Path(initdb).with_name("postgres"))
+        self.proc = self._run([postgres, "-D", str(data), "-p", str(self.port), "-h",
+                               "127.0.0.1", "-k", str(self.folder), "-c", "fsync=off"])
+
+        def up():
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"postgres exited with {self.proc.returncode}")
+            try:
+                with socket.create_connection(("127.0.0.1", self.port), 0.2):
+                    return True
+            except OSError:
+                return False
+        wait_until(up, 60, what="PostgreSQL")
+
+    def stop(self):
+        if self.proc is not None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+            self.proc = None
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 @dataclass

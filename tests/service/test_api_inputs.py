@@ -6,26 +6,8 @@ import json
 import uuid
 
 import pytest
-from fastapi.testclient import TestClient
 
-from server.app import create_app
-from server.auth import create_token
-from server.settings import Settings
 from tests.service.helpers import small_job
-
-
-@pytest.fixture
-def api(tmp_path):
-    settings = Settings(data_dir=tmp_path / "data", max_active_jobs_per_user=2,
-                        max_particles=200_000, max_body_bytes=200_000)
-    settings.jobs_dir.mkdir(parents=True)
-    app = create_app(settings, reaper=False)
-    db = app.state.services.db
-    alice, bob = create_token(db, "alice"), create_token(db, "bob")
-    with TestClient(app, raise_server_exceptions=False) as client:
-        client.alice = {"Authorization": f"Bearer {alice}"}
-        client.bob = {"Authorization": f"Bearer {bob}"}
-        yield client
 
 
 def _job(api):
