@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import logging
 from pathlib import Path
 
 from alembic import command
@@ -22,6 +23,7 @@ from sqlalchemy import inspect, text
 MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 FIRST_REVISION = "0001"
 _LOCK_KEY = 7316001   # any constant: the advisory lock id of "migrating the SPH job database"
+logging.getLogger("alembic").setLevel(logging.WARNING)   # its INFO lines would flood every log
 
 
 class NoDatabase(RuntimeError):

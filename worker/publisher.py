@@ -22,7 +22,7 @@ from collections import OrderedDict
 log = logging.getLogger("sph.worker")
 
 BATCH = 200
-BACKOFF_S = (0.2, 5.0)     # first retry delay, longest delay
+BACKOFF_S = (0.2, 2.0)     # first retry delay, longest delay (a retry costs a refused connect)
 
 
 class EventPublisher:
