@@ -23,7 +23,6 @@ const fmt = (v, digits = 4) => {
   if (a >= 1e-3 && a < 1e7) return v.toLocaleString("en", { maximumSignificantDigits: digits });
   return v.toExponential(digits - 1);
 };
-const withUnits = (v, units, digits) => v === null || v === undefined ? "–" : `${fmt(v, digits)}${units && units !== "-" ? ` ${units}` : ""}`;
 const duration = s => s === null || s === undefined ? "unknown" : s < 90 ? `${fmt(s, 2)} s` : s < 5400 ? `${fmt(s / 60, 2)} min`
   : s < 2 * 86400 ? `${fmt(s / 3600, 2)} h` : `${fmt(s / 86400, 2)} days`;
 /* The parameters that differ from the preset, short: "dp=0.005715 · time.end=0.6". */
@@ -463,7 +462,7 @@ function makePlot(container, title, units, seriesLabels, { xRange, xLabel = "tim
   box.dataset.xmin = xRange ? xRange[0] : ""; box.dataset.xmax = xRange ? xRange[1] : "";
   return { box, plot };
 }
-const PROBE_UNITS = { pressure: "pressure [Pa]", water_height: "water level [m]", kinetic_energy: "kinetic energy [J]" };
+const PROBE_UNITS = { pressure: "pressure [Pa]", water_height: "water level [m]", kinetic_energy: "kinetic energy [J]", surge_front: "front position [m]" };
 
 function showJob(id) {
   const ctrl = new AbortController();
@@ -563,7 +562,7 @@ function showJob(id) {
   };
   $("#frame-slider").oninput = drawFrame;
   $("#frame-field").onchange = drawFrame;
-  /* Play: one frame every 250 ms from the slider's place (from the start at the end). */
+  /* Play: one frame every 200 ms from the slider's place (from the start at the end). */
   const play = $("#frame-play");
   let playing = null;
   const stop = () => { clearInterval(playing); playing = null; play.textContent = "▶ Play"; play.dataset.playing = "no"; };
@@ -576,7 +575,7 @@ function showJob(id) {
     playing = setInterval(() => {
       if (Number(slider.value) >= Number(slider.max)) { stop(); return; }
       slider.value = Number(slider.value) + 1; drawFrame();
-    }, 250);
+    }, 200);
   };
   const leave = leaveView;
   leaveView = () => { stop(); leave(); };
@@ -733,16 +732,15 @@ $("#compare-button").addEventListener("click", async () => {
   if ($("#compare-reference").value) q.set("reference", $("#compare-reference").value);
   try {
     const res = await api(`/compare?${q}`);
-    const vu = res.value_units, tu = res.time_units, unit = vu === "-" ? "" : vu;
+    const vu = res.value_units, tu = res.time_units;
     $("#compare-base").textContent = `Differences against ${res.base}, on its sampling times where the series overlap; values in ${vu}, times in ${tu}.`;
     $("#compare-head").replaceChildren(el("tr", {}, ...["Series", "Samples", `Peak [${vu}]`, `Peak time [${tu}]`, `RMS diff. [${vu}]`,
       `Peak diff. [${vu}]`, `Peak-time diff. [${tu}]`].map(h => el("th", {}, h))));
-    const tUnit = tu === "s" ? "s" : "";
     $("#compare-body").replaceChildren(...res.series.map(s => el("tr", {},
-      el("td", {}, compareLabel(s)), el("td", { class: "num" }, s.samples), el("td", { class: "num" }, withUnits(s.peak, unit)),
-      el("td", { class: "num" }, withUnits(s.peak_time, tUnit)), el("td", { class: "num" }, s.label === res.base ? "base" : withUnits(s.rms_difference, unit)),
-      el("td", { class: "num" }, s.label === res.base ? "" : withUnits(s.peak_difference, unit)),
-      el("td", { class: "num" }, s.label === res.base ? "" : withUnits(s.peak_time_difference, tUnit)))));
+      el("td", {}, compareLabel(s)), el("td", { class: "num" }, s.samples), el("td", { class: "num" }, fmt(s.peak)),
+      el("td", { class: "num" }, fmt(s.peak_time)), el("td", { class: "num" }, s.label === res.base ? "base" : fmt(s.rms_difference)),
+      el("td", { class: "num" }, s.label === res.base ? "" : fmt(s.peak_difference)),
+      el("td", { class: "num" }, s.label === res.base ? "" : fmt(s.peak_time_difference)))));
     if (res.note) {
       const note = $("#compare-note");
       note.textContent = `Nothing to plot: ${res.note}.`; note.hidden = false;
