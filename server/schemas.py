@@ -170,5 +170,5 @@ class Me(BaseModel):
 
 class UserUpdate(Strict):
     is_admin: bool = False
-    quota_bytes: int | None = Field(None, gt=0, description="Storage quota [bytes]; null: the "
-                                                            "server's default.")
+    quota_bytes: int | None = Field(None, gt=0, le=2**60, description="Storage quota [bytes]; "
+                                                                      "null: the default.")

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Response
 from sqlalchemy import select
 
 from server import auth
@@ -42,7 +44,8 @@ def create_token(body: TokenCreate, services: ServicesDep, user: UserDep):
 
 
 @router.delete("/tokens/{token_id}", status_code=204, responses=ERRORS)
-def revoke_token(token_id: int, services: ServicesDep, user: UserDep):
+def revoke_token(token_id: Annotated[int, Path(ge=1, le=2**31)], services: ServicesDep,
+                 user: UserDep):
     """Revoke one of the caller's tokens (an admin: anyone's)."""
     if not auth.revoke_token(services.db, token_id, None if user.is_admin else user):
         raise ApiError(404, "no such token")

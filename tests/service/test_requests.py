@@ -5,11 +5,13 @@ offline API docs, and comparisons refused across quantities."""
 
 from __future__ import annotations
 
+import datetime as dt
+
 import pytest
 import yaml
 from sqlalchemy import update
 
-from server.db import Job
+from server.db import Job, now
 from tests.service.helpers import small_job
 
 JOBS = "/api/v1/jobs"
@@ -153,3 +155,22 @@ def test_a_comparison_across_quantities_is_refused_with_the_reason(api):
                                            "reference": "martin_moyce_1952"}, headers=api.alice)
     assert r.status_code == 422, r.text
     assert "water_height" in r.text and "surge_front" in r.text
+
+
+def test_finished_jobs_past_the_retention_time_are_deleted_with_their_files(api):
+    old = api.post(JOBS, json=small_job(), headers=api.alice).json()
+    new = api.post(JOBS, json=small_job(), headers=api.alice).json()
+    for job in (old, new):
+        api.post(f"{JOBS}/{job['id']}/cancel", headers=api.alice)
+    folder = api.services.settings.jobs_dir / old["id"] / "attempt-1"
+    folder.mkdir(parents=True)
+    (folder / "result.h5").write_bytes(b"x")
+    with api.services.db.session() as s, s.begin():
+        s.execute(update(Job).where(Job.id == old["id"]).values(
+            finished_at=now() - dt.timedelta(days=3)))
+    assert api.services.jobs.reap() == []             # no retention setting: kept
+    api.services.settings.retention_days = 2.0
+    assert api.services.jobs.reap() == [f"expired {old['id']}"]
+    assert api.get(f"{JOBS}/{old['id']}", headers=api.alice).status_code == 404
+    assert not folder.parent.exists()
+    assert api.get(f"{JOBS}/{new['id']}", headers=api.alice).status_code == 200
