@@ -44,3 +44,28 @@ def test_series_on_other_times_are_interpolated_inside_the_overlap_only():
     assert common.min() == pytest.approx(0.5) and common.max() == pytest.approx(1.5)
     assert np.allclose(out["series"][1]["values"], common + 1.0, atol=1e-12)
     assert out["series"][1]["rms_difference"] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_a_dimensionless_reference_gets_the_runs_series_divided_by_its_scales():
+    from engine.refdata import MARTIN_MOYCE, MM_A, MM_G
+    from server.compare import UnitsMismatch, check_units, to_reference_units
+    t = np.array([0.0, 0.1, 0.2])
+    x = np.array([MM_A, 2 * MM_A, 3 * MM_A])
+    run = {"label": "run", "time": t, "value": x, "units": "m"}
+    out = to_reference_units(run, MARTIN_MOYCE)
+    # T = t sqrt(2 g / a) and Z = x / a, written out.
+    assert np.allclose(out["time"], t * np.sqrt(2 * MM_G / MM_A), rtol=1e-14)
+    assert np.allclose(out["value"], [1.0, 2.0, 3.0], rtol=1e-14) and out["units"] == "-"
+    with pytest.raises(UnitsMismatch, match="Pa"):
+        to_reference_units({**run, "units": "Pa"}, MARTIN_MOYCE)
+    with pytest.raises(UnitsMismatch, match="run: m"):
+        check_units([{"label": "ref", "units": "-"}, run])
+
+
+def test_no_overlap_and_no_samples_are_said():
+    a = {"label": "a", "time": np.linspace(0, 1, 11), "value": np.zeros(11)}
+    b = {"label": "b", "time": np.linspace(2, 3, 11), "value": np.zeros(11)}
+    assert "do not overlap" in compare_series([a, b])["note"]
+    empty = {"label": "c", "time": np.zeros(0), "value": np.zeros(0)}
+    assert compare_series([a, empty])["note"] == "c has no samples"
+    assert compare_series([a, a])["note"] is None
