@@ -41,8 +41,12 @@ def time_step(case) -> float:
     return case.physics.cfl * min(acoustic, force)
 
 
+MAX_STEPS = 10**18      # "more than anyone will run": keeps absurd cases' figures finite
+
+
 def steps(case, t_from: float = 0.0) -> int:
-    return int(math.ceil(max(case.time.end - t_from, 0.0) / time_step(case)))
+    n = max(case.time.end - t_from, 0.0) / time_step(case)
+    return int(math.ceil(n)) if n < MAX_STEPS else MAX_STEPS
 
 
 def cpu_us_per_particle_step(case, threads: int) -> float:
