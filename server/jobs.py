@@ -135,8 +135,13 @@ class JobService:
             s.add(job)
             s.flush()
             s.add_all([JobTag(job_id=job.id, tag=t) for t in dict.fromkeys(tags)])
-        self.stream.append(job.id, "status", {"status": QUEUED})
-        self.broker.send(job.id, job.queue)
+        try:
+            self.stream.append(job.id, "status", {"status": QUEUED})
+            self.broker.send(job.id, job.queue)
+        except Exception as exc:   # Redis away: the job is queued in the database, the source
+            # of truth, and the reaper sends it once the broker is back (no marker: lost).
+            log.warning("job %s queued while the broker or stream is unreachable (%s)", job.id,
+                        exc)
         return self.get(user, job.id)
 
     def submit(self, user: User, body: JobCreate, idempotency_key: str | None):

@@ -501,6 +501,15 @@ function showJob(id) {
     }
     return state.plots[name];
   };
+  /* Every probe's series so far (a continuation's include its parent's up to the checkpoint). */
+  const loadSeries = async () => {
+    const series = await api(`/jobs/${id}/probes`, { signal: ctrl.signal });
+    for (const [name, s] of Object.entries(series)) {
+      ensurePlot(name, PROBE_UNITS[s.type] ? `${PROBE_UNITS[s.type].split(" [")[0]} [${s.units}]` : s.units);
+      if (s.time.length >= state.data[name][0].length) state.data[name] = [s.time, s.value];
+    }
+    flush();
+  };
   const flush = () => {
     state.dirty = false;
     for (const [name, p] of Object.entries(state.plots)) {
@@ -512,12 +521,16 @@ function showJob(id) {
   (async () => {
     try {
       render(await api(`/jobs/${id}`, { signal: ctrl.signal }));
-      const series = await api(`/jobs/${id}/probes`, { signal: ctrl.signal });
-      for (const [name, s] of Object.entries(series)) ensurePlot(name, PROBE_UNITS[s.type] ? `${PROBE_UNITS[s.type].split(" [")[0]} [${s.units}]` : s.units);
+      await loadSeries();
       await followEvents(id, (kind, data) => {
         if (kind === "probe") {
           const d = state.data[data.probe] || (ensurePlot(data.probe, ""), state.data[data.probe]);
           if (data.index === d[0].length) { d[0].push(data.t); d[1].push(data.value); }
+          // A continuation's stream starts after its parent's samples: fetch those first.
+          else if (data.index > d[0].length && !state.resyncing) {
+            state.resyncing = true;
+            loadSeries().catch(reportError).finally(() => { state.resyncing = false; });
+          }
           if (!state.dirty) { state.dirty = true; requestAnimationFrame(flush); }
         } else if (TERMINAL.has(state.job?.status)) {
           // a finished job's replayed history: its final state is already shown

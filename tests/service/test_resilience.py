@@ -95,3 +95,16 @@ def test_a_worker_stopped_past_its_lease_writes_nothing_when_it_resumes(redis_se
         assert [e[0] for e in events] == [e[0] for e in events_before]
         assert [d["status"] for _, k, d in events if k == "status"].count("succeeded") == 1
         _samples_match_the_result(c, job["id"], events)
+
+
+def test_a_job_submitted_while_redis_is_down_is_queued_and_runs_when_it_is_back(
+        redis_service, redis_server):
+    svc = redis_service
+    redis_server.stop()
+    with svc.client() as c:
+        r = c.post("/jobs", json=small_job(t_end=0.04))
+        assert r.status_code == 201 and r.json()["status"] == "queued", r.text
+        redis_server.start()
+        svc.start_worker()
+        assert wait_status(c, r.json()["id"], {"succeeded", "failed"}, 120)["status"] == \
+            "succeeded"

@@ -65,12 +65,26 @@ def test_submit_a_preset_watch_it_run_and_download_the_hdf5(page, tmp_path, web_
     page.wait_for_selector('#frame-play[data-playing="no"]', timeout=30_000)
     assert page.input_value("#frame-slider") == page.get_attribute("#frame-slider", "max")
     screenshot(page, "job-finished")
-    # The list shows the parameters that differ from the preset, and filters by tag.
+    # Extend it from the page: the continuation opens, linked to its parent, and its plots
+    # carry on from the parent's samples.
+    parent_url, parent_points = page.url, _points(page, "kinetic_energy")
+    page.fill("#extend-end", "0.7")
+    page.click('[data-action="extend"]')
+    page.wait_for_function(f"location.href !== {parent_url!r}")
+    page.wait_for_selector('[data-testid="job-status"].succeeded', timeout=180_000)
+    assert parent_url.endswith(page.get_attribute('[data-testid="parent-link"]', "href"))
+    assert "extend of" in page.inner_text('[data-testid="job-params"]')
+    page.wait_for_function("Number(document.querySelector('.plot[data-probe=\"kinetic_energy\"]')"
+                           f"?.dataset.points) > {parent_points}")
+    assert page.get_attribute('.plot[data-probe="kinetic_energy"]', "data-xmax") == "0.7"
+    # The list shows the parameters that differ from the preset, and filters by tag (the
+    # extension keeps its parent's tags).
     page.goto(page.url.split("#")[0] + "#/jobs")
     page.fill("#jobs-tag", "web-test")
-    row = page.locator('[data-testid="jobs-table"] tbody tr')
-    page.wait_for_function("document.querySelectorAll('#jobs-body tr').length === 1")
-    assert "dp=0.005715" in row.inner_text()
+    rows = page.locator('[data-testid="jobs-table"] tbody tr')
+    page.wait_for_function("document.querySelectorAll('#jobs-body tr').length === 2")
+    assert "end=0.7" in rows.nth(0).inner_text() and "end=0.6" in rows.nth(1).inner_text()
+    assert all("dp=0.005715" in t for t in rows.all_inner_texts())
 
 
 def test_an_invalid_dp_shows_at_its_field_and_nothing_is_queued(page, web_service):
