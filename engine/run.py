@@ -34,13 +34,18 @@ from engine.eos import tait_b
 from engine.geometry import BOUNDARY, FLUID, build_particles
 from engine.guards import RunGuards, run_warnings
 from engine.io_hdf5 import assemble_result, frame_file, write_frame_file
-from engine.io_vtk import write_pvd, write_vtp
+from engine.io_vtk import write_frame_vtk
 from engine.probes import STATUS, ProbeSampler, write_probes_csv
 
 REASONS = {RHO_OUT: "density", LEFT_DOMAIN: "domain"}
 # Report figures a resumed run carries on from its checkpoint.
 _CARRIED = ("dt_min", "dt_max", "excluded_by_reason", "inside_solid_max",
             "inside_solid_depth_max", "mach_max", "probe_missing")
+
+
+class Abandoned(Exception):
+    """Raised by ``should_stop`` when the caller no longer owns the run (a service worker that
+    lost its lease): the run stops and writes nothing more, not even its final results."""
 
 
 @dataclass
@@ -60,7 +65,7 @@ class Callbacks:
     on_progress: Callable[[Progress], None] | None = None
     on_probe: Callable[[str, int, float, float], None] | None = None   # name, index, t, value
     on_frame: Callable[[int, float], None] | None = None
-    should_stop: Callable[[], bool] | None = None
+    should_stop: Callable[[], bool] | None = None     # may raise Abandoned
     progress_every_s: float = 0.5
 
 
@@ -201,24 +206,7 @@ class Simulation:
         return True
 
     def _write_vtk(self, k, arrays):
-        vtk_dir = self.out / "vtk"
-        self.pvd = [e for e in self.pvd if e[2] not in (f"fluid_{k:06d}.vtp",
-                                                        f"boundary_{k:06d}.vtp")]
-        for part, (kind, label) in enumerate(((FLUID, "fluid"), (BOUNDARY, "boundary"))):
-            sel = arrays["kind"] == kind
-            fields = {n: v[sel] for n, v in arrays.items()
-                      if n not in ("position", "wall_pressure", "normal")}
-            if kind == BOUNDARY and "wall_pressure" in arrays:
-                fields["wall_pressure"] = arrays["wall_pressure"]
-            if kind == BOUNDARY and self.particles.normal is not None:
-                normal = arrays["normal"] if "normal" in arrays else \
-                    self.particles.normal[arrays["id"][sel]]
-                fields["normal"] = normal
-                fields["ghost"] = arrays["position"][sel] + 2.0 * normal
-            name = f"{label}_{k:06d}.vtp"
-            write_vtp(vtk_dir / name, arrays["position"][sel], fields)
-            self.pvd.append((self.t, part, name))
-        write_pvd(vtk_dir, self.pvd)
+        write_frame_vtk(self.out / "vtk", k, self.t, arrays, self.pvd, self.particles.normal)
 
     def _sample_probes(self):
         missing = self.report.probe_missing
@@ -302,8 +290,12 @@ class Simulation:
             self._write_frame()
         try:
             self._loop(wall0)
-        finally:
+        except Abandoned:
+            raise
+        except BaseException:
             self._finish(wall0)
+            raise
+        self._finish(wall0)
         return self.report
 
     def _loop(self, wall0):

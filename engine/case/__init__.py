@@ -19,8 +19,8 @@ from engine.case.loading import (apply_overrides, case_from_dict, errors_from_va
                                  load_case, parse_case_text)
 from engine.case.model import Case, Geometry
 from engine.case.motion import Motion, RotationMotion, Series, Sinusoid, TranslationMotion
-from engine.case.probes import (KineticEnergyProbe, PressureProbe, Probe, WallPressureProbe,
-                                WaterHeightProbe)
+from engine.case.probes import (KineticEnergyProbe, PressureProbe, Probe, SurgeFrontProbe,
+                                WallPressureProbe, WaterHeightProbe)
 from engine.case.settings import (FRAME_FIELDS, DensityDiffusion, Domain, FluidProperties, Guards,
                                   Output, Physics, Resolution, SoundSpeed, Time)
 from engine.case.shapes import (BoxShape, FluidShape, PolygonShape, SolidShape, TankShape,
@@ -30,7 +30,7 @@ __all__ = [
     "AXES", "TANK_FACES", "CaseError", "StrictModel", "Vector", "apply_overrides",
     "case_from_dict", "errors_from_validation", "load_case", "parse_case_text", "Case",
     "Geometry", "Motion", "RotationMotion", "Series", "Sinusoid", "TranslationMotion",
-    "KineticEnergyProbe", "PressureProbe", "Probe", "WallPressureProbe",
+    "KineticEnergyProbe", "PressureProbe", "Probe", "SurgeFrontProbe", "WallPressureProbe",
     "WaterHeightProbe",
     "FRAME_FIELDS", "DensityDiffusion", "Domain", "FluidProperties", "Guards", "Output",
     "Physics", "Resolution", "SoundSpeed", "Time", "BoxShape", "FluidShape", "PolygonShape",

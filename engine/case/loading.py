@@ -26,7 +26,7 @@ def _loc_to_field(loc) -> str:
 # Discriminator tags pydantic puts in error locations (``probes.0.pressure.position``): a user
 # wrote ``probes[0].position``.
 _TAGS = ("box", "polygon", "tank", "pressure", "water_height", "kinetic_energy", "wall_pressure",
-         "rotation", "translation")
+         "surge_front", "rotation", "translation")
 
 
 def _friendly(err: dict) -> dict[str, str]:
@@ -53,13 +53,16 @@ def errors_from_validation(exc: ValidationError) -> list[dict[str, str]]:
 
 def case_from_dict(data: Any, base_dir: Path | None = None) -> Case:
     """Validate a mapping into a :class:`Case`; raises :class:`CaseError` with per-field messages.
+
+    Types are strict, as the mapping would read in JSON: a number written as a string
+    (``dp: "0.002"``) is refused, not converted. YAML-only values (dates) arrive as strings.
     Motion series files are read and inlined: shipped ones (``refdata:``) always, local paths
     (relative to ``base_dir``) only when it is given."""
     if not isinstance(data, dict):
         raise CaseError([{"field": "case", "message": "must be a mapping of fields"}])
     data = inline_series_files(data, base_dir)
     try:
-        return Case.model_validate(data)
+        return Case.model_validate_json(json.dumps(data, default=str), strict=True)
     except ValidationError as exc:
         raise CaseError(errors_from_validation(exc)) from None
 
