@@ -31,8 +31,12 @@ def obstacle_figures(case, p):
     off_face = np.min(np.abs(np.concatenate([iface - lo, hi - iface], axis=1)), axis=1)
     print(f"SPHERIC 2 obstacle, dp = {case.dp} m: {sel.sum()} particles in "
           f"{case.boundary_layers} layers")
+    own = p.facets.normal[p.facets.solid == 1]
     for axis, name in enumerate("xyz"):
-        for face, value in (("low", lo[axis]), ("high", hi[axis])):
+        for face, value, sign in (("low", lo[axis], -1.0), ("high", hi[axis], 1.0)):
+            if not np.any(own[:, axis] == sign):
+                print(f"  the {face} {name} face is covered (by the floor): no layers of its own")
+                continue
             gap = np.abs(b[:, axis] - value).min()
             print(f"  outer layer behind the {face} {name} face: {gap:.6f} m "
                   f"({gap / case.dp:.3f} dp)")

@@ -102,6 +102,28 @@ def cmd_run(args) -> int:
     return 0 if report.verdict == "completed" else 1
 
 
+def cmd_compare(args) -> int:
+    from engine.comparison import compare_with_reference, plot_comparison, print_comparison
+    from engine.refdata import REFERENCES
+    if args.reference not in REFERENCES:
+        print(f"error: no reference {args.reference!r} (references: {', '.join(REFERENCES)})",
+              file=sys.stderr)
+        return 2
+    probes = [args.probe] if args.probe else list(REFERENCES[args.reference].series)
+    try:
+        results = [compare_with_reference(args.result, args.reference, p, args.window,
+                                          args.separation, args.span) for p in probes]
+    except (KeyError, ValueError) as exc:
+        print(f"error: {exc.args[0]}", file=sys.stderr)
+        return 2
+    for c in results:
+        print_comparison(c)
+        out = Path(args.result) / f"compare_{args.reference}_{c['probe']}.png"
+        plot_comparison(c, out, label=Path(args.result).name)
+        print(f"  plot: {out}")
+    return 0
+
+
 def cmd_presets(args) -> int:
     for name in preset_names():
         desc = preset_dict(name).get("description", "").strip().split(". ")[0]
@@ -134,6 +156,17 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("case")
     c.add_argument("--max-particles", type=int, default=50_000_000)
     c.set_defaults(func=cmd_check)
+    k = sub.add_parser("compare", help="a run's probes against a shipped reference: peaks, RMS, "
+                                       "an overlay plot")
+    k.add_argument("result", help="the run's output folder (holds result.h5)")
+    k.add_argument("--reference", required=True, help="e.g. spheric_test10, spheric_test2")
+    k.add_argument("--probe", help="one probe (default: every series of the reference)")
+    k.add_argument("--window", type=float, default=0.005, help="moving mean [s] (0.005)")
+    k.add_argument("--separation", type=float, default=0.5,
+                   help="least time between two peaks [s] (0.5)")
+    k.add_argument("--span", type=float, nargs=2, metavar=("T0", "T1"),
+                   help="compare within [T0, T1] s (default: where both have data)")
+    k.set_defaults(func=cmd_compare)
     sub.add_parser("presets", help="list the shipped cases").set_defaults(func=cmd_presets)
     p = sub.add_parser("preset", help="print a preset's YAML")
     p.add_argument("name", choices=preset_names())

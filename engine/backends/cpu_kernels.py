@@ -21,7 +21,7 @@ PHYSICS = compiled_physics(njit(cache=True))
 # Floating-point licences for the pair loops (7 % faster in 3D): contraction to FMA,
 # reassociation and fast reciprocals, but no assumption that values are finite, so a NaN still
 # reaches the corrector's check.
-FAST = {"contract", "arcp", "nsz", "reassoc", "afn"}
+FAST = {"contract", "arcp", "nsz", "afn"}
 
 
 # The per-particle bodies the loops call: bound per feature set by ``specialise``.

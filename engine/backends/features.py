@@ -29,6 +29,7 @@ class Features:
     no_penetration: bool = False   # mDBC: fluid kept out of the walls in the corrector
     inside_count: bool = False     # fluid inside solids counted in the corrector
     moving: bool = False           # some solid has a prescribed motion
+    wall_diffusion: bool = False   # mDBC: density diffusion between fluid and walls too
 
     @property
     def near_wall(self) -> bool:
@@ -44,13 +45,14 @@ class Features:
         return cls(case.dimension, case.physics.boundary, scheme, case.physics.precision, kinds,
                    no_penetration=mdbc and case.physics.no_penetration,
                    inside_count=case.guards.max_inside_fraction is not None,
-                   moving=any(s.motion is not None for s in case.geometry.solids))
+                   moving=any(s.motion is not None for s in case.geometry.solids),
+                   wall_diffusion=mdbc and scheme != "none" and diffusion.walls)
 
     @property
     def variant(self) -> str:
         """Name of the compiled kernel variant, e.g. ``2d-mdbc-fourtakas-float64``."""
         flags = ("-np" if self.no_penetration else "") + ("-in" if self.inside_count else "") \
-            + ("-mv" if self.moving else "")
+            + ("-mv" if self.moving else "") + ("-wd" if self.wall_diffusion else "")
         return f"{self.dim}d-{self.boundary}-{self.diffusion}-{self.precision}{flags}"
 
     def active(self) -> list[str]:
@@ -64,6 +66,8 @@ class Features:
             out.append("inside-solid-count")
         if self.moving:
             out.append("moving-boundaries")
+        if self.wall_diffusion:
+            out.append("wall-density-diffusion")
         out.append(self.precision)
         out += [f"probe-{k}" for k in self.probes]
         return out
@@ -95,8 +99,8 @@ class Params(NamedTuple):
     cell: float              # cell size 2h
     inv_cell: float
     cond_max: float          # mDBC condition-number limit
-    contact: float           # dp/2: distance from a wall within which no-penetration acts
     inside_depth: float      # depth behind a wall's interface counted as inside a solid
+    wall_floor: float        # least mDBC wall density (rho0, or 0 with wall tension)
     rho_min: float           # exclusion range
     rho_max: float
     lo_x: float              # domain bounds
@@ -126,7 +130,8 @@ def make_params(case: Case, grid: Grid) -> Params:
         diff_coef=2.0 * delta * h * c0, hydro_coef=rho0 / b, gx=gx, gy=gy, gz=gz,
         ox=grid.origin[0], oy=grid.origin[1], oz=grid.origin[2], cell=grid.cell,
         inv_cell=grid.inv_cell,
-        cond_max=case.physics.mdbc_condition_max, contact=0.5 * case.dp,
+        cond_max=case.physics.mdbc_condition_max,
         inside_depth=case.guards.inside_depth * case.dp,
+        wall_floor=0.0 if case.physics.wall_tension else rho0,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],
         lo_x=lo[0], lo_y=lo[1], lo_z=lo[2], hi_x=hi[0], hi_y=hi[1], hi_z=hi[2])

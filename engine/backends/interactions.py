@@ -103,9 +103,11 @@ def wall_contact_in(dim: int, no_penetration: bool):
     def wall_contact_at(i, b, pos, vel, normal, prm):
         """Depth of fluid particle ``i`` behind the interface of its nearest boundary particle
         ``b`` (the plane through ``r_b + n_b`` normal to ``n_b``; negative in front of it). With
-        no-penetration, a particle closer than dp/2 to that plane loses its velocity towards it
-        (relative to the wall), and one behind it is put back on it; the depth after that is
-        returned."""
+        no-penetration, a particle found behind that plane is put back on it and loses its
+        velocity towards the wall (relative to the wall); the depth after that is returned.
+        The correction waits until the particle is behind the interface: acting already within
+        dp/2 of it, where fluid rests against a wall, stops an impacting front dead and doubles
+        the impact pressure (SPHERIC 2 at dp = 0.04: docs/validation.md)."""
         nx, nz = normal[0, b], normal[DIM - 1, b]
         ny = normal[1, b] if DIM == 3 else 0.0
         inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
@@ -114,20 +116,19 @@ def wall_contact_in(dim: int, no_penetration: bool):
             (pos[DIM - 1, i] - pos[DIM - 1, b] - normal[DIM - 1, b]) * nz
         if DIM == 3:
             d += (pos[1, i] - pos[1, b] - normal[1, b]) * ny
-        if NOPEN and d < prm.contact:
+        if NOPEN and d < 0.0:
             u = (vel[0, i] - vel[0, b]) * nx + (vel[DIM - 1, i] - vel[DIM - 1, b]) * nz
             if DIM == 3:
                 u += (vel[1, i] - vel[1, b]) * ny
             u = min(u, 0.0)
-            push = max(-d, 0.0)
             vel[0, i] -= u * nx
             vel[DIM - 1, i] -= u * nz
-            pos[0, i] += push * nx
-            pos[DIM - 1, i] += push * nz
+            pos[0, i] -= d * nx
+            pos[DIM - 1, i] -= d * nz
             if DIM == 3:
                 vel[1, i] -= u * ny
-                pos[1, i] += push * ny
-            d = max(d, 0.0)
+                pos[1, i] -= d * ny
+            d = 0.0
         return -d
     return wall_contact_at
 
@@ -167,6 +168,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     NEAR, NOPEN = feat.near_wall, feat.no_penetration
     DBC = feat.boundary == "dbc"
     MOVING = feat.moving
+    WALL_DIFF = feat.wall_diffusion
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
@@ -206,15 +208,23 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                         r2_nearest = r2
                         nearest = j
                     fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
-                    if MOVING:
-                        vdotr = (vxi - vel[0, j]) * rx + (vzi - vel[DIM - 1, j]) * rz
-                        if DIM == 3:
-                            vdotr += (vyi - vel[1, j]) * ry
-                    else:
-                        vdotr = vxi * rx + vyi * ry + vzi * rz
+                    # One expression for fixed and moving walls (a fixed wall's velocity is
+                    # the constant 0), so that a motion at rest computes the same bits.
+                    vxb = vel[0, j] if MOVING else 0.0
+                    vzb = vel[DIM - 1, j] if MOVING else 0.0
+                    vdotr = (vxi - vxb) * rx + (vzi - vzb) * rz
+                    if DIM == 3:
+                        vdotr += (vyi - (vel[1, j] if MOVING else 0.0)) * ry
                     rhoj = rho[j]
                     inv_rhoj = 1.0 / rhoj
                     dr += continuity_term(mass, vdotr, fac)
+                    if WALL_DIFF:
+                        ddr = rhoj - rhoi
+                        if DIFF == 2:
+                            x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
+                            ddr -= hydrostatic_density_difference(x_h, rhoi)
+                        dr += density_diffusion_term(ddr, r2, fac, mass * inv_rhoj,
+                                                     prm.diff_coef, eta2)
                     visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0_bound,
                                                 0.5 * (rhoi + rhoj), eta2)
                     s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
@@ -345,9 +355,10 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 a00, a01, a02, a03, a10, a11, a12, a13, a20, a12, a22, a23,
                 a30, a13, a23, a33, b0, b1, b2, b3)
             slope = (dxb * sx + (pos[1, b] - gy) * sy + dzb * sz) * inv_h
-        rho[b] = boundary_density(a00, b0, rho_g, slope, cond, prm.cond_max, prm.rho0)
+        rho[b] = boundary_density(a00, b0, rho_g, slope, cond, prm.cond_max, prm.rho0,
+                                  prm.wall_floor)
         rho_wall[b] = boundary_density(a00, b0, rho_g, 0.5 * slope, cond, prm.cond_max,
-                                       prm.rho0)
+                                       prm.rho0, prm.wall_floor)
         wall_sum[b] = a00
 
     def predict_fluid_at(ii, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n):

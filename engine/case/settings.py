@@ -36,6 +36,9 @@ class DensityDiffusion(StrictModel):
         "fourtakas", description="Density diffusion term of Eq. 1 (Eq. 3 Molteni, Eq. 4 "
                                  "Fourtakas). Default fourtakas.")
     delta: float = Field(0.1, ge=0, le=1, description="Coefficient delta [-]. Default 0.1.")
+    walls: bool = Field(False, description="mDBC: also between fluid and wall particles (whose "
+                                           "densities are the fluid's, extrapolated), not only "
+                                           "within the fluid. Default off.")
 
 
 class Physics(StrictModel):
@@ -56,12 +59,16 @@ class Physics(StrictModel):
         100.0, gt=1, description="mDBC: largest condition number of the scaled ghost system "
                                  "(Eq. 9/10) that is solved; above it the Shepard value (Eq. 11) "
                                  "is used. Default 100.")
+    wall_tension: bool = Field(
+        False, description="mDBC: let the walls' extrapolated density fall below rho0, i.e. "
+                           "hold the tension of the fluid beside them, instead of flooring it "
+                           "at rho0. Default off.")
     no_penetration: bool = Field(
-        True, description="mDBC: keep fluid out of the walls. A fluid particle closer than "
-                          "dp/2 to the interface of its nearest boundary particle loses its "
-                          "velocity towards the wall, and one found behind the interface is put "
-                          "back on it (mDBC's wall pushes only through the extrapolated "
-                          "pressure, which a fast or lonely particle can outrun). Default on.")
+        True, description="mDBC: keep fluid out of the walls. A fluid particle found behind "
+                          "the interface of its nearest boundary particle is put back on it and "
+                          "loses its velocity towards the wall (mDBC's wall pushes only through "
+                          "the extrapolated pressure, which a fast or lonely particle can "
+                          "outrun). Default on.")
 
 
 class Guards(StrictModel):

@@ -166,3 +166,32 @@ def test_the_energy_guard_sums_the_same_on_the_device():
     guards = RunGuards(case, cpu.nf, cpu.params.mass)
     # Summation order differs (atomic adds): rounding of order 1e-16 per term.
     assert gpu.fluid_energy(guards) == pytest.approx(cpu.fluid_energy(guards), rel=1e-12)
+
+
+def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
+    # A small closed tank rolling 20 degrees at 5 Hz about its bottom centre, mDBC: the walls'
+    # re-sort and placement run on the device; 200 steps (about 10 degrees of roll). In float64
+    # both backends round the same sums in different orders (1e-16 each).
+    case = case_from_dict({
+        "name": "roll", "dimension": 2, "resolution": {"dp": 0.025, "h_over_dp": 1.0},
+        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
+                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
+                                 "open": [], "motion": {
+                                     "type": "rotation", "axis_point": [0.0, 0.0],
+                                     "sinusoid": {"amplitude": 20.0, "period": 0.2}}}]},
+        "physics": {"boundary": "mdbc"},
+        "time": {"end": 1.0, "output_interval": 1.0, "probe_interval": 1.0}})
+    cpu, gpu = _pair(case)
+    dt_c = dt_g = math.inf
+    t = 0.0
+    for _ in range(200):
+        out_c, out_g = cpu.step(dt_c, 0.0, t), gpu.step(dt_g, 0.0, t)
+        t += out_c.dt
+        dt_c, dt_g = out_c.dt_next, out_g.dt_next
+    a, b = _by_id(cpu), _by_id(gpu)
+    assert np.abs(a["position"] - b["position"]).max() <= 1e-10
+    assert np.abs(a["velocity"] - b["velocity"]).max() <= 1e-10 * max(
+        np.abs(a["velocity"]).max(), 1e-3)
+    assert np.abs(a["density"] - b["density"]).max() <= 1e-10 * case.fluid.rho0
+    # Both sorted the moved walls by cell alike: the same particles in the same rows.
+    assert np.array_equal(cpu.ids[:cpu.nb], gpu.ids.copy_to_host()[:gpu.nb])
