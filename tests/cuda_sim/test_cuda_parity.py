@@ -169,22 +169,23 @@ def test_the_energy_guard_sums_the_same_on_the_device():
 
 
 def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
-    # A small closed tank rolling 20 degrees at 5 Hz about its bottom centre, mDBC: the walls'
-    # re-sort and placement run on the device; 200 steps (about 10 degrees of roll). In float64
-    # both backends round the same sums in different orders (1e-16 each).
+    # A small closed tank rolling 20 degrees at 10 Hz about its bottom centre, mDBC: the walls'
+    # re-sort and placement run on the device; 100 steps (about 10 degrees of roll; a few
+    # minutes in the simulator). In float64 both backends round the same sums in different
+    # orders (1e-16 each).
     case = case_from_dict({
         "name": "roll", "dimension": 2, "resolution": {"dp": 0.025, "h_over_dp": 1.0},
         "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
                      "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
                                  "open": [], "motion": {
                                      "type": "rotation", "axis_point": [0.0, 0.0],
-                                     "sinusoid": {"amplitude": 20.0, "period": 0.2}}}]},
+                                     "sinusoid": {"amplitude": 20.0, "period": 0.1}}}]},
         "physics": {"boundary": "mdbc"},
         "time": {"end": 1.0, "output_interval": 1.0, "probe_interval": 1.0}})
     cpu, gpu = _pair(case)
     dt_c = dt_g = math.inf
     t = 0.0
-    for _ in range(200):
+    for _ in range(100):
         out_c, out_g = cpu.step(dt_c, 0.0, t), gpu.step(dt_g, 0.0, t)
         t += out_c.dt
         dt_c, dt_g = out_c.dt_next, out_g.dt_next
