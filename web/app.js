@@ -462,7 +462,7 @@ function makePlot(container, title, units, seriesLabels, { xRange, xLabel = "tim
   box.dataset.xmin = xRange ? xRange[0] : ""; box.dataset.xmax = xRange ? xRange[1] : "";
   return { box, plot };
 }
-const PROBE_UNITS = { pressure: "pressure [Pa]", water_height: "water level [m]", kinetic_energy: "kinetic energy [J]", surge_front: "front position [m]" };
+const PROBE_UNITS = { pressure: "pressure [Pa]", wall_pressure: "wall pressure [Pa]", water_height: "water level [m]", kinetic_energy: "kinetic energy [J]", surge_front: "front position [m]" };
 
 function showJob(id) {
   const ctrl = new AbortController();

@@ -99,6 +99,7 @@ class Params(NamedTuple):
     cell: float              # cell size 2h
     inv_cell: float
     cond_max: float          # mDBC condition-number limit
+    contact: float           # dp/2: distance from a wall's interface within which no-penetration acts
     inside_depth: float      # depth behind a wall's interface counted as inside a solid
     wall_floor: float        # least mDBC wall density (rho0, or 0 with wall tension)
     rho_min: float           # exclusion range
@@ -130,7 +131,7 @@ def make_params(case: Case, grid: Grid) -> Params:
         diff_coef=2.0 * delta * h * c0, hydro_coef=rho0 / b, gx=gx, gy=gy, gz=gz,
         ox=grid.origin[0], oy=grid.origin[1], oz=grid.origin[2], cell=grid.cell,
         inv_cell=grid.inv_cell,
-        cond_max=case.physics.mdbc_condition_max,
+        cond_max=case.physics.mdbc_condition_max, contact=0.5 * case.dp,
         inside_depth=case.guards.inside_depth * case.dp,
         wall_floor=0.0 if case.physics.wall_tension else rho0,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],

@@ -103,11 +103,11 @@ def wall_contact_in(dim: int, no_penetration: bool):
     def wall_contact_at(i, b, pos, vel, normal, prm):
         """Depth of fluid particle ``i`` behind the interface of its nearest boundary particle
         ``b`` (the plane through ``r_b + n_b`` normal to ``n_b``; negative in front of it). With
-        no-penetration, a particle found behind that plane is put back on it and loses its
-        velocity towards the wall (relative to the wall); the depth after that is returned.
-        The correction waits until the particle is behind the interface: acting already within
-        dp/2 of it, where fluid rests against a wall, stops an impacting front dead and doubles
-        the impact pressure (SPHERIC 2 at dp = 0.04: docs/validation.md)."""
+        no-penetration, a particle closer than dp/2 to that plane (where fluid rests against a
+        wall) loses its velocity towards it (relative to the wall), and one behind it is put back
+        on it; the depth after that is returned. Waiting until a particle is behind the plane
+        lets impacts through softer but pumps energy into still water at acute corners (the
+        wedge's kinetic energy grows 100-fold in 2 s: docs/validation.md)."""
         nx, nz = normal[0, b], normal[DIM - 1, b]
         ny = normal[1, b] if DIM == 3 else 0.0
         inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
@@ -116,19 +116,20 @@ def wall_contact_in(dim: int, no_penetration: bool):
             (pos[DIM - 1, i] - pos[DIM - 1, b] - normal[DIM - 1, b]) * nz
         if DIM == 3:
             d += (pos[1, i] - pos[1, b] - normal[1, b]) * ny
-        if NOPEN and d < 0.0:
+        if NOPEN and d < prm.contact:
             u = (vel[0, i] - vel[0, b]) * nx + (vel[DIM - 1, i] - vel[DIM - 1, b]) * nz
             if DIM == 3:
                 u += (vel[1, i] - vel[1, b]) * ny
             u = min(u, 0.0)
+            push = max(-d, 0.0)
             vel[0, i] -= u * nx
             vel[DIM - 1, i] -= u * nz
-            pos[0, i] -= d * nx
-            pos[DIM - 1, i] -= d * nz
+            pos[0, i] += push * nx
+            pos[DIM - 1, i] += push * nz
             if DIM == 3:
                 vel[1, i] -= u * ny
-                pos[1, i] -= d * ny
-            d = 0.0
+                pos[1, i] += push * ny
+            d = max(d, 0.0)
         return -d
     return wall_contact_at
 

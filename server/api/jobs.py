@@ -142,15 +142,19 @@ def _folder(services, job) -> Path:
     return storage.current_folder(services.settings.jobs_dir, job)
 
 
+def _nulls(values) -> list:
+    """A missing sample (NaN in result.h5 and checkpoints) is null, as in the live stream."""
+    return [None if x != x else x for x in values]
+
+
 def _probe_series(services, job) -> dict:
     """Probe series: from result.h5 once written, else the current attempt's checkpoint
     (earlier attempts, or the parent of a continuation) and what the stream has published."""
     folder = _folder(services, job)
     result = folder / "result.h5"
     if job.status in TERMINAL and result.exists():
-        # A missing sample (NaN in the file) is null here, as in the live stream.
         return {k: {"type": v["type"], "units": v["units"], "time": v["time"].tolist(),
-                    "value": [x if x == x else None for x in v["value"].tolist()]}
+                    "value": _nulls(v["value"].tolist())}
                 for k, v in read_probes(result).items()}
     from engine.case import case_from_dict
     from engine.probes import probe_units
@@ -159,7 +163,7 @@ def _probe_series(services, job) -> dict:
         if storage.has_checkpoint(folder) else {}
     out = {p.name: {"type": p.type, "units": probe_units(p, case.dimension),
                     "time": list(saved.get(p.name, [[], []])[0]),
-                    "value": list(saved.get(p.name, [[], []])[1])} for p in case.probes}
+                    "value": _nulls(saved.get(p.name, [[], []])[1])} for p in case.probes}
     after = None
     while batch := services.stream.read(job.id, after):
         for eid, kind, data in batch:

@@ -81,28 +81,40 @@ def test_a_motion_that_does_not_move_changes_nothing_bit_for_bit(tmp_path):
         assert np.array_equal(a[name], b[name]), name
 
 
-def test_water_in_a_tank_moving_steadily_is_hydrostatic_in_the_tank(tmp_path):
-    # Galilean invariance: the tank speeds up smoothly to 0.05 m/s over 1 s (the water's
-    # surface tilts by at most 0.5 % of its width) and then glides; at 3 s the pressure, seen
-    # in the tank, is hydrostatic: RMS over the water within 2 % of rho g H, and the water
-    # moves with the tank (mean velocity within 5 % of it).
-    u, ramp, end = 0.05, 1.0, 3.0
-    case = tank_2d(dp=0.01, depth=0.1, width=0.4, height=0.2, boundary="mdbc", end=end)
-    case = case_from_dict(apply_overrides(case.model_dump(), {
-        "domain": {"min": [-0.1, -0.1], "max": [0.8, 0.3]},
-        "geometry": {"solids": [{**case.model_dump()["geometry"]["solids"][0], "motion": {
-            "type": "translation", "direction": [1.0, 0.0], "ramp": ramp,
-            "displacement": {"time": [0.0, end + 1.0], "value": [0.0, u * (end + 1.0)]}}}]}}))
-    Simulation(case, tmp_path).run()
-    with h5py.File(tmp_path / "result.h5") as f:
+def _pressure_rms_and_mean_vx(case, folder):
+    """Last frame: RMS of the water's pressure against hydrostatic below its highest particle
+    (+ dp/2), in units of rho g H (H = 0.1 m), and its mean horizontal velocity."""
+    Simulation(case, folder).run()
+    with h5py.File(folder / "result.h5") as f:
         g = f["frames"][sorted(f["frames"])[-1]]
         fluid = g["kind"][...] == FLUID
         z, p = g["position"][...][fluid, 1], g["pressure"][...][fluid]
         vx = g["velocity"][...][fluid, 0]
-    rho_g_h = 1000.0 * 9.81 * 0.1
-    surface = z.max() + 0.005
-    assert np.sqrt(np.mean((p - 1000.0 * 9.81 * (surface - z)) ** 2)) < 0.02 * rho_g_h
-    assert abs(vx.mean() - u) < 0.05 * u
+    hydrostatic = 1000.0 * 9.81 * (z.max() + 0.005 - z)
+    return np.sqrt(np.mean((p - hydrostatic) ** 2)) / (1000.0 * 9.81 * 0.1), vx.mean()
+
+
+def test_water_in_a_tank_moving_steadily_is_hydrostatic_in_the_tank(tmp_path):
+    # Galilean invariance: the tank speeds up to u = 0.05 m/s along a half-cosine velocity ramp
+    # over T = 3 s, then glides to 4 s; seen in the tank, the water is then as at rest: its
+    # pressure field matches the same tank's at rest (to 0.5 % of rho g H, the frame-to-frame
+    # scatter of the resting tank's own 2 % RMS at 10 particles deep) and it moves at u. The
+    # ramp is slow against the tank's first sloshing mode (0.4 m wide, 0.1 m deep: omega =
+    # 7.1 rad/s), so the slosh it leaves has a velocity amplitude of at most
+    # pi^2 / (omega T)^2 = 2.2 % of u (its acceleration pulse's spectrum at omega): bound 3 %.
+    u, ramp, end = 0.05, 3.0, 4.0
+    t = np.linspace(0.0, end, 401)
+    x = np.where(t < ramp, 0.5 * u * (t - ramp / math.pi * np.sin(math.pi * t / ramp)),
+                 u * (t - 0.5 * ramp))
+    base = tank_2d(dp=0.01, depth=0.1, width=0.4, height=0.2, boundary="mdbc", end=end)
+    base = apply_overrides(base.model_dump(), {"domain": {"min": [-0.1, -0.1], "max": [0.8, 0.3]}})
+    moving = apply_overrides(base, {"geometry": {"solids": [{**base["geometry"]["solids"][0],
+        "motion": {"type": "translation", "direction": [1.0, 0.0],
+                   "displacement": {"time": t.tolist(), "value": x.tolist()}}}]}})
+    rest_rms, rest_vx = _pressure_rms_and_mean_vx(case_from_dict(base), tmp_path / "rest")
+    rms, vx = _pressure_rms_and_mean_vx(case_from_dict(moving), tmp_path / "moving")
+    assert abs(rms - rest_rms) < 0.005, (rms, rest_rms)
+    assert abs(vx - u) < 0.03 * u and abs(rest_vx) < 0.03 * u, (vx, rest_vx)
 
 
 def test_a_short_spheric10_run_hits_the_sensor_wall_first_at_the_right_time(tmp_path):

@@ -54,8 +54,10 @@ def wait_status(client: httpx.Client, job_id: str, states, timeout=300) -> dict:
 
 
 def probe_events(events) -> dict[str, list[tuple[int, float, float]]]:
+    """Each probe's streamed (index, t, value); a missing sample (null) reads NaN, as in result.h5."""
     out: dict[str, list] = {}
     for _, kind, data in events:
         if kind == "probe":
-            out.setdefault(data["probe"], []).append((data["index"], data["t"], data["value"]))
+            value = float("nan") if data["value"] is None else data["value"]
+            out.setdefault(data["probe"], []).append((data["index"], data["t"], value))
     return out

@@ -47,7 +47,7 @@ def _flow(svc):
                 idx, t, v = zip(*samples)
                 assert list(idx) == list(range(len(idx)))           # none missing, none twice
                 assert np.array_equal(f[f"probes/{name}/time"][...], np.array(t))
-                assert np.array_equal(f[f"probes/{name}/value"][...], np.array(v))
+                assert np.array_equal(f[f"probes/{name}/value"][...], np.array(v), equal_nan=True)
             assert set(f["probes"]) == set(streamed)
 
         files = {f["name"]: f for f in c.get(f"/jobs/{job['id']}/files").json()}
@@ -143,7 +143,7 @@ def test_worker_killed_mid_run_resumes_elsewhere_without_lost_or_repeated_sample
             for name, samples in streamed.items():
                 idx, t, v = zip(*samples)
                 assert list(idx) == list(range(len(idx))), name
-                assert np.array_equal(f[f"probes/{name}/value"][...], np.array(v))
+                assert np.array_equal(f[f"probes/{name}/value"][...], np.array(v), equal_nan=True)
 
 
 def test_redis_restart_with_jobs_queued_loses_none(redis_service, redis_server):

@@ -28,7 +28,7 @@ def _samples_match_the_result(c, job_id, events):
             idx, t, v = zip(*samples)
             assert list(idx) == list(range(len(idx))), name
             assert np.array_equal(f[f"probes/{name}/time"][...], np.array(t)), name
-            assert np.array_equal(f[f"probes/{name}/value"][...], np.array(v)), name
+            assert np.array_equal(f[f"probes/{name}/value"][...], np.array(v), equal_nan=True), name
 
 
 def test_redis_shut_down_and_killed_mid_run_loses_no_sample_and_repeats_none(

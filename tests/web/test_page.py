@@ -54,7 +54,7 @@ def test_submit_a_preset_watch_it_run_and_download_the_hdf5(page, tmp_path, web_
         assert f.attrs["verdict"] == "completed"
         assert len(f["probes/p_back_wall/value"]) == _points(page, "p_back_wall")
     # The y axis is labelled with the probe's quantity and units (uPlot draws it on canvas).
-    assert page.get_attribute('.plot[data-probe="p_back_wall"]', "data-units") == "pressure [Pa]"
+    assert page.get_attribute('.plot[data-probe="p_back_wall"]', "data-units") == "wall pressure [Pa]"
     assert page.get_attribute('.plot[data-probe="h_column"]', "data-units") == "water level [m]"
     # The particle snapshot has axes in metres; Play steps through the frames to the last.
     page.wait_for_function("document.querySelector('#snapshot').dataset.axes")
@@ -103,12 +103,12 @@ def test_an_invalid_dp_shows_at_its_field_and_nothing_is_queued(page, web_servic
 
 
 def _finished_sloshing_jobs(svc, n=2):
-    # The preset's sensor sits at the still-water line, where a coarse resting tank leaves its
-    # kernel half dry (no sample); here it reads 6 cm lower, under water.
+    # The preset's wall sensor sits at the still-water line, where a coarse tank that has barely
+    # begun to roll is partly dry (samples missing); here it is 6 cm lower on the same wall.
     body = {"preset": "spheric_test10_sloshing", "backend": "cpu", "overrides": {
         "resolution": {"dp": 0.01}, "time": {"end": 0.3, "probe_interval": 0.005,
                                              "output_interval": 0.1},
-        "probes": [{"type": "pressure", "name": "sensor1", "position": [-0.44, 0.03]},
+        "probes": [{"type": "wall_pressure", "name": "sensor1", "position": [-0.45, 0.03]},
                    {"type": "pressure", "name": "dry", "position": [0.0, 0.45]}]}}
     with svc.client() as c:
         ids = [c.post("/jobs", json=body).json()["id"] for _ in range(n)]
