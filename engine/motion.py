@@ -15,6 +15,7 @@ POSE_SIZE numbers for the kernels: ``R`` (3x3, row-major), ``c``, ``d``, ``w``, 
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -27,7 +28,8 @@ POSE_SIZE = 21
 def _series(series, t: float) -> tuple[float, float]:
     """Value and slope of a linearly interpolated series at ``t``."""
     ts, vs = series.time, series.value
-    k = int(np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2))
+    # bisect on the case's list: numpy would convert all of it (7,600 samples) on every call.
+    k = min(max(bisect.bisect_right(ts, t) - 1, 0), len(ts) - 2)
     slope = (vs[k + 1] - vs[k]) / (ts[k + 1] - ts[k])
     return series.scale * (vs[k] + slope * (t - ts[k])), series.scale * slope
 
@@ -92,6 +94,25 @@ def pose_row(motion, dim: int, t: float) -> np.ndarray:
         row[12:15] = value * direction
         row[18:21] = rate * direction
     return row
+
+
+SWEEP_SAMPLES = 2001
+
+
+def swept_bounds(motion, dim: int, lo, hi, t_end: float) -> tuple[list, list]:
+    """Bounds of the box [lo, hi] carried by ``motion`` over [0, t_end]: its corners at
+    SWEEP_SAMPLES poses (a box's image is the hull of its corners' images; between samples a
+    rotation moves a corner by at most its reach times the squared angle step over 8)."""
+    corners = np.array(np.meshgrid(*[(a, b) for a, b in zip(lo, hi)])).reshape(dim, -1).T
+    r0 = np.array([_point3(dim, c) for c in corners])
+    out_lo, out_hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for t in np.linspace(0.0, t_end, SWEEP_SAMPLES):
+        row = pose_row(motion, dim, float(t))
+        rot, centre, shift = row[0:9].reshape(3, 3), row[9:12], row[12:15]
+        r = r0 + (r0 - centre) @ (rot - np.eye(3)).T + shift
+        out_lo, out_hi = np.minimum(out_lo, r.min(axis=0)), np.maximum(out_hi, r.max(axis=0))
+    keep = [0, 2] if dim == 2 else [0, 1, 2]
+    return out_lo[keep].tolist(), out_hi[keep].tolist()
 
 
 class SolidMotions:

@@ -38,6 +38,9 @@ class StepOutcome:
 
 class Backend:
     name = "base"
+    # The time-averaged wall sensors' integrals since their last sample (set_sensors makes it):
+    # part of a checkpoint, so that a resumed run's first averaged sample is the same.
+    sensor_acc = None
 
     def __init__(self, case, particles, features: Features):
         self.case, self.particles, self.features = case, particles, features

@@ -204,6 +204,8 @@ class CpuBackend(Backend):
         out = {"pos": self.pos, "vel": self.vel, "rho": self.rho, "ids": self.ids,
                "keys": self.keys, "status": self.status, "bstart": self.bstart,
                "brow": self.brow}
+        if self.sensor_acc is not None:
+            out["sensor_acc"] = self.sensor_acc
         for name in BOUNDARY_ARRAYS:
             if getattr(self, name) is not None and name not in out:
                 out[name] = getattr(self, name)

@@ -285,7 +285,8 @@ class CudaBackend(Backend):
 
     # Checkpoints ----------------------------------------------------------------------------
     def export_arrays(self):
-        names = ("pos", "vel", "rho", "ids", "keys", "status", "bstart", "brow") + tuple(
+        names = ("pos", "vel", "rho", "ids", "keys", "status", "bstart", "brow",
+                 "sensor_acc") + tuple(
             n for n in BOUNDARY_ARRAYS if n not in ("pos", "vel", "rho", "ids", "keys"))
         return {name: getattr(self, name).copy_to_host() for name in names
                 if getattr(self, name) is not None}

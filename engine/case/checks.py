@@ -8,7 +8,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from engine.case.base import AXES, TANK_FACES
 from engine.case.probes import PressureProbe, SurgeFrontProbe, WallPressureProbe, WaterHeightProbe
-from engine.case.shapes import PolygonShape, TankShape, shape_bounds, tank_outer_bounds
+from engine.case.shapes import PolygonShape, TankShape, shape_bounds, solid_reach
 
 if TYPE_CHECKING:
     from engine.case.model import Case
@@ -131,17 +131,16 @@ def _placement_errors(case: Case) -> list[InitErrorDetails]:
     errors = []
     dlo, dhi = case.domain_bounds()
     tol = 1e-9 * max(abs(v) for v in dlo + dhi + [1.0])
-    thickness = case.boundary_layers * case.dp
     for i, shape in enumerate(case.geometry.fluid):
         lo, hi = shape_bounds(shape)
         if not _inside(lo, hi, dlo, dhi, tol):
             errors.append(_err(("geometry", "fluid", i), "lies (partly) outside the domain"))
     for i, shape in enumerate(case.geometry.solids):
-        lo, hi = (tank_outer_bounds(shape, thickness, dim) if isinstance(shape, TankShape)
-                  else shape_bounds(shape))
+        lo, hi = solid_reach(case, shape)
         if not _inside(lo, hi, dlo, dhi, tol):
+            moving = " at some time of its motion" if shape.motion is not None else ""
             errors.append(_err(("geometry", "solids", i),
-                               "lies (partly) outside the domain (tank walls included: "
+                               f"lies (partly) outside the domain{moving} (tank walls included: "
                                f"{case.boundary_layers} layers of {case.dp} m)"))
     tanks = [(k, s) for k, s in enumerate(case.geometry.solids) if isinstance(s, TankShape)]
     for i, shape in enumerate(case.geometry.fluid):

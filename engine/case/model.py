@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from typing import Literal
 
 from pydantic import Field, ValidationError, model_validator
@@ -12,7 +13,7 @@ from engine.case.checks import consistency_errors
 from engine.case.probes import Probe
 from engine.case.settings import (Domain, FluidProperties, Guards, Output, Physics, Resolution,
                                   Time)
-from engine.case.shapes import FluidShape, SolidShape, TankShape, shape_bounds, tank_outer_bounds
+from engine.case.shapes import FluidShape, SolidShape, TankShape, shape_bounds, solid_reach
 
 
 class Geometry(StrictModel):
@@ -91,25 +92,22 @@ class Case(StrictModel):
     def domain_bounds(self) -> tuple[list[float], list[float]]:
         if self.domain is not None:
             return list(self.domain.min), list(self.domain.max)
-        lo, hi = _geometry_bounds(self)
-        height = hi[-1] - lo[-1]
-        hi = list(hi)
-        hi[-1] += height
-        return list(lo), hi
+        lo, hi = self._geometry_bounds
+        return list(lo), list(hi[:-1]) + [hi[-1] + (hi[-1] - lo[-1])]
+
+    @cached_property
+    def _geometry_bounds(self) -> tuple[list[float], list[float]]:
+        """Bounds of every shape (moving solids over their whole motion: sampled, so kept)."""
+        return _geometry_bounds(self)
 
 
 def _geometry_bounds(case: Case):
     dim = case.dimension
     lo, hi = [math.inf] * dim, [-math.inf] * dim
-    thickness = case.boundary_layers * case.dp
     shapes = list(case.geometry.fluid) + list(case.geometry.solids)
     for shape in shapes:
-        if isinstance(shape, TankShape):
-            b = tank_outer_bounds(shape, thickness, dim)
-        else:
-            b = shape_bounds(shape)
+        b = solid_reach(case, shape)
         lo = [min(a, c) for a, c in zip(lo, b[0])]
         hi = [max(a, c) for a, c in zip(hi, b[1])]
     return lo, hi
-
 

@@ -68,3 +68,14 @@ def tank_outer_bounds(tank: TankShape, thickness: float, dim: int):
     return lo, hi
 
 
+def solid_reach(case, shape) -> tuple[list, list]:
+    """Bounds of a shape (a tank with its walls), over the whole run for a moving solid: the
+    automatic domain holds it wherever it goes, and a given domain must."""
+    if isinstance(shape, TankShape):
+        lo, hi = tank_outer_bounds(shape, case.boundary_layers * case.dp, case.dimension)
+    else:
+        lo, hi = shape_bounds(shape)
+    if getattr(shape, "motion", None) is None:
+        return lo, hi
+    from engine.motion import swept_bounds   # engine.motion builds on this package
+    return swept_bounds(shape.motion, case.dimension, lo, hi, case.time.end)

@@ -67,6 +67,35 @@ def _final_state(folder):
         return {k: g[k][...][order] for k in ("position", "velocity", "density")}
 
 
+def test_the_automatic_domain_holds_a_rolling_tank_wherever_it_goes():
+    # The 0.6 m x 0.3 m tank with 4 x 0.02 m walls (outer corners at x = +-0.38 m, z = -0.08
+    # and 0.38 m) rolling +-30 degrees about its bottom centre over 4 s. At -30 degrees its top
+    # right corner reaches x = 0.38 (cos 30 + sin 30) = 0.519 m, at +30 the top left -0.519 m
+    # and the bottom left goes down to z = -0.38 sin 30 - 0.08 cos 30 = -0.259 m: the domain
+    # holds them (sampled poses: within 1e-6 m), and every wall particle stays in the grid at
+    # every pose (one outside would drop out of the cell lists and let fluid through its wall).
+    case = _tank({"type": "rotation", "axis_point": [0.0, 0.0],
+                  "sinusoid": {"amplitude": 30.0, "period": 4.0}}, end=4.0)
+    lo, hi = case.domain_bounds()
+    c, s = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    assert hi[0] == pytest.approx(0.38 * (c + s), abs=1e-6)
+    assert lo[0] == pytest.approx(-0.38 * (c + s), abs=1e-6)
+    assert lo[1] == pytest.approx(-0.38 * s - 0.08 * c, abs=1e-6)
+    b = _backend(case)
+    for t in np.linspace(0.0, 4.0, 81):
+        b.place_walls(float(t))
+        pos = b.pos[:, :b.nb].T
+        assert np.all(pos >= np.array(lo) - 1e-12) and np.all(pos <= np.array(hi) + 1e-12), t
+
+
+def test_a_given_domain_that_a_moving_solid_leaves_is_refused():
+    with pytest.raises(CaseError, match=r"geometry\.solids\[0\].*outside the domain at some time "
+                                        r"of its motion"):
+        _tank({"type": "rotation", "axis_point": [0.0, 0.0],
+               "sinusoid": {"amplitude": 30.0, "period": 4.0}},
+              domain={"min": [-0.4, -0.1], "max": [0.4, 0.8]})
+
+
 def test_a_motion_that_does_not_move_changes_nothing_bit_for_bit(tmp_path):
     # The moving code path (wall velocities in the pair terms, boundary re-sorted and placed
     # every step) with a zero-amplitude rotation against the fixed tank: every particle equal.

@@ -18,9 +18,12 @@ def _last_frame(path):
 
 
 def test_resume_reproduces_an_uninterrupted_run_bitwise(tmp_path):
-    case = preset("dam_break_2d", resolution={"dp": 0.05715 / 15})
+    # Probes every 10 ms (about 70 steps): the checkpoint at step 120 falls inside an interval,
+    # so the back-wall sensor's time average must carry its integral across the resume.
+    case = preset("dam_break_2d", resolution={"dp": 0.05715 / 15},
+                  time={"probe_interval": 0.01})
     whole, half = tmp_path / "whole", tmp_path / "half"
-    n = 120
+    n = 240
     Simulation(case, whole).run(max_steps=n)
     Simulation(case, half).run(max_steps=n // 2)
     resumed = Simulation.resume(half).run(max_steps=n // 2)

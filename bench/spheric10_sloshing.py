@@ -1,0 +1,113 @@
+"""SPHERIC 10 sloshing (the paper's Sect. 4.2) against the experiment, with DBC and mDBC.
+
+Runs the ``spheric_test10_sloshing`` preset (the tank rolling with the measured angle, sensor 1
+a wall_pressure probe on the left wall) for each method and prints, against the shipped
+experiment (``sph compare``'s rule: 5 ms moving means, peaks standing out by a quarter of the
+largest), each impact peak's time and value with their errors, the RMS difference over
+2.0-7.6 s, and the run's wall time and time per step; writes both methods against the
+experiment to one PNG, like the paper's Fig. 9. ``--cost-span S`` also runs the first S seconds
+rolling and with the tank held fixed, and prints the time per step of each: what moving walls
+cost (placing them twice a step, re-sorting them into cells).
+
+    python bench/spheric10_sloshing.py [--dp 0.004] [--methods dbc,mdbc] [--t-end 7.6]
+        [--threads 2] [--out runs/spheric10] [--plot docs/spheric10_sensor1.png]
+        [--cost-span 0.5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench._common import preset_case  # noqa: E402
+from engine.comparison import compare_with_reference  # noqa: E402
+from engine.presets import preset_dict  # noqa: E402
+from engine.run import Simulation  # noqa: E402
+
+SPAN = (2.0, 7.6)
+
+
+def run(method, dp, t_end, threads, folder, fixed=False):
+    extra = {}
+    if fixed:
+        tank = dict(preset_dict("spheric_test10_sloshing")["geometry"]["solids"][0])
+        tank["motion"] = None
+        extra["geometry"] = {"solids": [tank]}
+    case = preset_case("spheric_test10_sloshing", resolution={"dp": dp},
+                       physics={"boundary": method},
+                       time={"end": t_end, "output_interval": max(t_end / 4, 0.05)},
+                       output={"vtk": False}, **extra)
+    return Simulation(case, folder, threads=threads).run()
+
+
+def ms_per_step(report) -> float:
+    return 1e3 * report.run_time_s / max(report.steps, 1)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--dp", type=float, default=0.004)
+    ap.add_argument("--methods", default="dbc,mdbc")
+    ap.add_argument("--t-end", type=float, default=7.6)
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--out", default="runs/spheric10")
+    ap.add_argument("--plot", default=None)
+    ap.add_argument("--cost-span", type=float, default=0.0)
+    args = ap.parse_args(argv)
+    results = []
+    print("| method | dp [m] | t_exp [s] | t [s] | dt [ms] | p_exp [Pa] | p [Pa] | dp [%] | "
+          "RMS [Pa] | run [s] | ms/step |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for method in args.methods.split(","):
+        folder = Path(args.out) / f"{method}_dp{args.dp:g}"
+        report = run(method, args.dp, args.t_end, args.threads, folder)
+        c = compare_with_reference(folder, "spheric_test10", "sensor1", span=SPAN)
+        results.append((method, c, report))
+        for p in c["pairs"]:
+            t = "-" if p.time is None else f"{p.time:.3f}"
+            dt = "-" if p.time is None else f"{1e3 * p.time_error:+.0f}"
+            v = "-" if p.value is None else f"{p.value:.0f}"
+            dv = "-" if p.value is None else f"{100 * p.value_error:+.0f}"
+            print(f"| {method} | {args.dp:g} | {p.time_ref:.3f} | {t} | {dt} | {p.value_ref:.0f} "
+                  f"| {v} | {dv} | {c['rms']:.0f} | {report.wall_time_s:.0f} | "
+                  f"{ms_per_step(report):.2f} |", flush=True)
+    if args.plot:
+        plot(results, args.dp, args.plot)
+    if args.cost_span > 0:
+        for method in args.methods.split(","):
+            cost = {}
+            for fixed in (False, True):
+                folder = Path(args.out) / f"cost_{method}_{'fixed' if fixed else 'rolling'}"
+                cost[fixed] = ms_per_step(run(method, args.dp, args.cost_span, args.threads,
+                                              folder, fixed=fixed))
+            print(f"{method} dp {args.dp:g}, first {args.cost_span:g} s: rolling "
+                  f"{cost[False]:.3f} ms/step, fixed {cost[True]:.3f} ms/step, ratio "
+                  f"{cost[False] / cost[True]:.3f}", flush=True)
+
+
+def plot(results, dp, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(11, 4))
+    te, ve = results[0][1]["reference_series"]
+    ax.plot(te, ve, color="k", lw=1, label="experiment (5 ms mean)")
+    for k, (method, c, report) in enumerate(results):
+        t, v = c["series"]
+        ax.plot(t, v, lw=1, color=f"C{k}",
+                label=f"{method.upper()} dp = {dp:g} m ({report.wall_time_s:.0f} s run)")
+    ax.set_xlim(*SPAN)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("sensor 1 [Pa]")
+    ax.set_title("SPHERIC 10, sensor 1 on the wall: 5 ms moving means")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"plot: {path}")
+
+
+if __name__ == "__main__":
+    main()
