@@ -194,5 +194,12 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
     assert np.abs(a["velocity"] - b["velocity"]).max() <= 1e-10 * max(
         np.abs(a["velocity"]).max(), 1e-3)
     assert np.abs(a["density"] - b["density"]).max() <= 1e-10 * case.fluid.rho0
-    # Both sorted the moved walls by cell alike: the same particles in the same rows.
-    assert np.array_equal(cpu.ids[:cpu.nb], gpu.ids.copy_to_host()[:gpu.nb])
+    # Both sorted the moved walls into the same cells: the same cell table, each row's cell
+    # the same, the same particles in each cell (within a cell the GPU's order is its
+    # atomics' arrival order, the CPU's the previous order).
+    nb = cpu.nb
+    assert np.array_equal(cpu.bstart, gpu.bstart.copy_to_host())
+    kc, kg = cpu.keys[:nb], gpu.keys.copy_to_host()[:nb]
+    assert np.array_equal(kc, kg)
+    ic, ig = cpu.ids[:nb], gpu.ids.copy_to_host()[:nb]
+    assert sorted(zip(kc.tolist(), ic.tolist())) == sorted(zip(kg.tolist(), ig.tolist()))
