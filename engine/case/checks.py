@@ -8,7 +8,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from engine.case.base import AXES, TANK_FACES
 from engine.case.probes import PressureProbe, SurgeFrontProbe, WallPressureProbe, WaterHeightProbe
-from engine.case.shapes import PolygonShape, TankShape, shape_bounds, solid_reach
+from engine.case.shapes import PolygonShape, TankShape, shape_bounds
 
 if TYPE_CHECKING:
     from engine.case.model import Case
@@ -135,8 +135,7 @@ def _placement_errors(case: Case) -> list[InitErrorDetails]:
         lo, hi = shape_bounds(shape)
         if not _inside(lo, hi, dlo, dhi, tol):
             errors.append(_err(("geometry", "fluid", i), "lies (partly) outside the domain"))
-    for i, shape in enumerate(case.geometry.solids):
-        lo, hi = solid_reach(case, shape)
+    for i, (shape, (lo, hi)) in enumerate(zip(case.geometry.solids, case.solid_reaches)):
         if not _inside(lo, hi, dlo, dhi, tol):
             moving = " at some time of its motion" if shape.motion is not None else ""
             errors.append(_err(("geometry", "solids", i),

@@ -96,17 +96,19 @@ class Case(StrictModel):
         return list(lo), list(hi[:-1]) + [hi[-1] + (hi[-1] - lo[-1])]
 
     @cached_property
+    def solid_reaches(self) -> list[tuple[list, list]]:
+        """Each solid's bounds over the run (a moving solid's are sampled: computed once)."""
+        return [solid_reach(self, s) for s in self.geometry.solids]
+
+    @cached_property
     def _geometry_bounds(self) -> tuple[list[float], list[float]]:
-        """Bounds of every shape (moving solids over their whole motion: sampled, so kept)."""
         return _geometry_bounds(self)
 
 
 def _geometry_bounds(case: Case):
     dim = case.dimension
     lo, hi = [math.inf] * dim, [-math.inf] * dim
-    shapes = list(case.geometry.fluid) + list(case.geometry.solids)
-    for shape in shapes:
-        b = solid_reach(case, shape)
+    for b in [shape_bounds(f) for f in case.geometry.fluid] + case.solid_reaches:
         lo = [min(a, c) for a, c in zip(lo, b[0])]
         hi = [max(a, c) for a, c in zip(hi, b[1])]
     return lo, hi
