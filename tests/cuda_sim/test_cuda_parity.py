@@ -170,8 +170,9 @@ def test_the_energy_guard_sums_the_same_on_the_device():
 
 def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
     # A small closed tank rolling 20 degrees at 10 Hz about its bottom centre, mDBC: the walls'
-    # re-sort and placement run on the device; 100 steps (about 10 degrees of roll; a few
-    # minutes in the simulator). In float64 both backends round the same sums in different
+    # re-sort and placement run on the device. The domain puts a cell edge 1 mm below the
+    # bottom wall's outer row, so within 30 steps (under 4 degrees: the wall speed limits dt)
+    # about 25 walls change cell. In float64 both backends round the same sums in different
     # orders (1e-16 each).
     case = case_from_dict({
         "name": "roll", "dimension": 2, "resolution": {"dp": 0.025, "h_over_dp": 1.0},
@@ -180,12 +181,15 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
                                  "open": [], "motion": {
                                      "type": "rotation", "axis_point": [0.0, 0.0],
                                      "sinusoid": {"amplitude": 20.0, "period": 0.1}}}]},
+        "domain": {"min": [-0.22, -0.1135], "max": [0.22, 0.25]},
         "physics": {"boundary": "mdbc"},
         "time": {"end": 1.0, "output_interval": 1.0, "probe_interval": 1.0}})
     cpu, gpu = _pair(case)
+    nb = cpu.nb
+    cell_at_start = dict(zip(cpu.ids[:nb].tolist(), cpu.keys[:nb].tolist()))
     dt_c = dt_g = math.inf
     t = 0.0
-    for _ in range(100):
+    for _ in range(30):
         out_c, out_g = cpu.step(dt_c, 0.0, t), gpu.step(dt_g, 0.0, t)
         t += out_c.dt
         dt_c, dt_g = out_c.dt_next, out_g.dt_next
@@ -197,9 +201,9 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
     # Both sorted the moved walls into the same cells: the same cell table, each row's cell
     # the same, the same particles in each cell (within a cell the GPU's order is its
     # atomics' arrival order, the CPU's the previous order).
-    nb = cpu.nb
-    assert np.array_equal(cpu.bstart, gpu.bstart.copy_to_host())
     kc, kg = cpu.keys[:nb], gpu.keys.copy_to_host()[:nb]
-    assert np.array_equal(kc, kg)
     ic, ig = cpu.ids[:nb], gpu.ids.copy_to_host()[:nb]
+    assert sum(cell_at_start[i] != k for i, k in zip(ic.tolist(), kc.tolist())) >= 20
+    assert np.array_equal(cpu.bstart, gpu.bstart.copy_to_host())
+    assert np.array_equal(kc, kg)
     assert sorted(zip(kc.tolist(), ic.tolist())) == sorted(zip(kg.tolist(), ig.tolist()))
