@@ -1,22 +1,29 @@
-"""GPU checks and figures (issue 4), in one run on a machine with an NVIDIA GPU.
+"""GPU checks and figures, in one run on a machine with an NVIDIA GPU (bench/gpu_check.sh).
 
-    python bench/gpu_benchmark.py              # bench/gpu_check.sh runs this on the device
-    NUMBA_ENABLE_CUDASIM=1 python bench/gpu_benchmark.py --tiny   # dry run of the script
+    python bench/gpu_benchmark.py --part headline --record R.json   # versions, then SPHERIC 2
+    python bench/gpu_benchmark.py --part rest --record R.json --deadline-s 300
+    NUMBA_ENABLE_CUDASIM=1 python bench/gpu_benchmark.py --tiny ...  # dry run at minute sizes
 
+headline: the machine's numba, numba-cuda, numpy, CUDA driver and runtime versions, then
+   SPHERIC test 2 at dp = 0.02 m, h/dp = 1.3 (about 170,000 particles, the paper's Sect. 4.3
+   settings) for 6 s with mDBC: wall time, steps, particle-steps/s, compile time, GPU memory
+   per particle; recorded for the rest's mDBC/DBC ratio.
+rest, each part started only while the deadline leaves it time (a skipped part says so):
 1. parity: the wedge (2D, mDBC, float64) 50 steps on the CPU and the GPU; the largest
    relative difference of positions, velocities and densities by particle id;
-2. SPHERIC test 2 at dp = 0.02 m, h/dp = 1.3 (about 170,000 particles) for 6 s with DBC and
-   with mDBC: wall time, steps, particle-steps/s, the mDBC/DBC ratio, compile time and GPU
-   memory in use per particle;
+2. the same SPHERIC 2 run with DBC, and the mDBC/DBC run-time ratio;
 3. a size series (about 0.1, 1, 4 and 16 million particles, a few steps each): microseconds
    per particle-step and GPU bytes per particle, float32;
 4. float32 against float64 on the still-water wedge (dp = 0.02 m, 4 s): wall-pressure error and
    particle-steps/s.
+Every line is flushed as it is printed, so a run stopped at its time limit keeps what it found.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
+import json
 import math
 import os
 import sys
@@ -86,16 +93,53 @@ def timed_run(c, label):
     return r
 
 
-def dbc_and_mdbc(preset, dp, h_over_dp, t_end):
-    print(f"2. {preset}, dp = {dp} m, h/dp = {h_over_dp}, {t_end} s", flush=True)
-    runs = {m: timed_run(case(preset, dp, h_over_dp, m, end=t_end, output_interval=t_end / 4),
-                         m.upper()) for m in ("dbc", "mdbc")}
-    print(f"   mDBC/DBC run-time ratio {runs['mdbc'].run_time_s / runs['dbc'].run_time_s:.2f}")
+def versions():
+    from numba import cuda
+    names = ("numba", "numba-cuda", "numpy", "llvmlite")
+    found = ", ".join(f"{n} {importlib.metadata.version(n)}" for n in names)
+    if numba.config.ENABLE_CUDASIM:
+        cuda_versions = "CUDA simulator: no driver or runtime"
+    else:
+        drv = ".".join(map(str, cuda.cudadrv.driver.driver.get_version()))
+        rt = ".".join(map(str, cuda.runtime.get_version()))
+        cuda_versions = f"CUDA driver {drv}, runtime {rt}"
+    from engine.backends.cuda import device_name
+    print(f"Python {sys.version.split()[0]}; {found}; {cuda_versions}", flush=True)
+    print(f"device: {device_name()}; CPU: {os.cpu_count()} cores, "
+          f"{numba.get_num_threads()} Numba threads", flush=True)
 
 
-def size_series(preset, h_over_dp, dps, steps):
+def spheric(sizes, boundary):
+    preset, dp, h_over_dp, t_end = sizes["spheric"]
+    return case(preset, dp, h_over_dp, boundary, end=t_end, output_interval=t_end / 4)
+
+
+def headline(sizes, record):
+    preset, dp, h_over_dp, t_end = sizes["spheric"]
+    print(f"headline: {preset}, dp = {dp} m, h/dp = {h_over_dp}, {t_end} s", flush=True)
+    c = spheric(sizes, "mdbc")
+    r = timed_run(c, "mDBC")
+    print(f"   {r.n_fluid + r.n_boundary:,} particles, c0 = {c.c0:.2f} m/s", flush=True)
+    record.write_text(json.dumps({"mdbc_run_time_s": r.run_time_s}))
+
+
+def dbc_ratio(sizes, record):
+    preset, dp, h_over_dp, t_end = sizes["spheric"]
+    print(f"2. {preset}, dp = {dp} m, h/dp = {h_over_dp}, {t_end} s, DBC", flush=True)
+    r = timed_run(spheric(sizes, "dbc"), "DBC")
+    if record.exists():
+        mdbc = json.loads(record.read_text())["mdbc_run_time_s"]
+        print(f"   mDBC/DBC run-time ratio {mdbc / r.run_time_s:.2f}", flush=True)
+    else:
+        print("   mDBC/DBC run-time ratio: no headline run recorded", flush=True)
+
+
+def size_series(preset, h_over_dp, dps, steps, deadline):
     print(f"3. size series ({preset}, h/dp = {h_over_dp}, mDBC, float32)")
     for dp in dps:
+        if time.time() >= deadline:
+            print(f"   dp = {dp}: skipped, the time limit is reached", flush=True)
+            continue
         c = case(preset, dp, h_over_dp, "mdbc", "float32")
         base = gpu_bytes_used()
         b = make(c, "cuda")
@@ -119,27 +163,46 @@ def precision_on_wedge(dp, t_end):
               f"{r.particle_steps_per_s:,.0f} particle-steps/s", flush=True)
 
 
+FULL = {"parity": (0.02, 50), "spheric": (SPHERIC, 0.02, 1.3, 6.0),
+        "sizes": (SPHERIC, 1.3, [0.024, 0.0105, 0.0066, 0.0042], 5), "wedge": (0.02, 4.0)}
+TINY = {"parity": (0.1, 2), "spheric": (WEDGE, 0.1, 2.0, 0.002),
+        "sizes": (WEDGE, 2.0, [0.1], 1), "wedge": (0.1, 0.002)}
+
+
+def rest(sizes, record, deadline):
+    """The other parts in order; each starts only with ``deadline`` not yet reached."""
+    parts = [("1. parity", lambda: parity(case(WEDGE, sizes["parity"][0], 2.0),
+                                          sizes["parity"][1])),
+             ("2. DBC run", lambda: dbc_ratio(sizes, record)),
+             ("3. size series", lambda: size_series(*sizes["sizes"], deadline)),
+             ("4. precision", lambda: precision_on_wedge(*sizes["wedge"]))]
+    for name, run in parts:
+        if time.time() >= deadline:
+            print(f"{name}: skipped, the time limit is reached", flush=True)
+            continue
+        run()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("headline", "rest"), required=True)
+    ap.add_argument("--record", type=Path, default=Path(tempfile.gettempdir()) / "gpu_head.json",
+                    help="JSON file: the headline writes its mDBC run time, the rest reads it")
+    ap.add_argument("--deadline-s", type=float, default=math.inf,
+                    help="rest: start no part after this many seconds")
     ap.add_argument("--tiny", action="store_true", help="minute sizes (simulator dry run)")
     args = ap.parse_args()
-    from engine.backends.cuda import cuda_available, device_name
+    from engine.backends.cuda import cuda_available
     if not cuda_available():
         sys.exit("no usable CUDA device (numba.cuda.is_available() is False)")
-    print(f"device: {device_name()}; CPU: {os.cpu_count()} cores, "
-          f"{numba.get_num_threads()} Numba threads", flush=True)
+    sizes = TINY if args.tiny else FULL
     t0 = time.perf_counter()
-    if args.tiny:
-        parity(case(WEDGE, 0.1, 2.0), 2)
-        dbc_and_mdbc(WEDGE, 0.1, 2.0, 0.002)
-        size_series(WEDGE, 2.0, [0.1], 1)
-        precision_on_wedge(0.1, 0.002)
+    if args.part == "headline":
+        versions()
+        headline(sizes, args.record)
     else:
-        parity(case(WEDGE, 0.02, 2.0), 50)
-        dbc_and_mdbc(SPHERIC, 0.02, 1.3, 6.0)
-        size_series(SPHERIC, 1.3, [0.024, 0.0105, 0.0066, 0.0042], 5)
-        precision_on_wedge(0.02, 4.0)
-    print(f"total {time.perf_counter() - t0:.0f} s")
+        rest(sizes, args.record, time.time() + args.deadline_s)
+    print(f"{args.part}: {time.perf_counter() - t0:.0f} s", flush=True)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,6 @@ from engine.eos import tait_b
 from engine.geometry import BOUNDARY, FLUID, build_particles
 from engine.guards import RunGuards, run_warnings
 from engine.io_hdf5 import assemble_result, frame_file, write_frame_file
-from engine.io_vtk import write_frame_vtk
 from engine.probes import STATUS, ProbeSampler, write_probes_csv
 
 REASONS = {RHO_OUT: "density", LEFT_DOMAIN: "domain"}
@@ -206,6 +205,8 @@ class Simulation:
         return True
 
     def _write_vtk(self, k, arrays):
+        # Imported here: vtk is large and optional where no VTK is written (the GPU image).
+        from engine.io_vtk import write_frame_vtk
         write_frame_vtk(self.out / "vtk", k, self.t, arrays, self.pvd, self.particles.normal)
 
     def _sample_probes(self):

@@ -44,8 +44,9 @@ def _case(name):
         case = tank_3d(boundary)
     else:
         case = tank_2d(dp=0.02, depth=0.1, width=0.2, height=0.15, boundary=boundary)
-    return case_from_dict(apply_overrides(case.model_dump(), {"physics": {
-        "precision": precision, "density_diffusion": {"scheme": diffusion}}}))
+    # No VTK: the GPU machine's Python has no vtk (bench/gpu_check.sh runs these there).
+    return case_from_dict(apply_overrides(case.model_dump(), {"output": {"vtk": False},
+        "physics": {"precision": precision, "density_diffusion": {"scheme": diffusion}}}))
 
 
 def _backend(case, name):
