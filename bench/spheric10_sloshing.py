@@ -11,7 +11,10 @@ cost (placing them twice a step, re-sorting them into cells).
 
     python bench/spheric10_sloshing.py [--dp 0.004] [--methods dbc,mdbc] [--t-end 7.6]
         [--threads 2] [--out runs/spheric10] [--plot docs/spheric10_sensor1.png]
-        [--cost-span 0.5]
+        [--cost-span 0.5] [--c0 22.3]
+
+``--c0`` sets the speed of sound [m/s] (default: the preset's, 10 sqrt(g H) from the 0.093 m
+fill, 9.55 m/s): what a stiffer fluid does to the impact peaks, at a proportionally smaller dt.
 """
 
 from __future__ import annotations
@@ -30,8 +33,8 @@ from engine.run import Simulation  # noqa: E402
 SPAN = (2.0, 7.6)
 
 
-def run(method, dp, t_end, threads, folder, fixed=False):
-    extra = {}
+def run(method, dp, t_end, threads, folder, fixed=False, c0=None):
+    extra = {"fluid": {"sound_speed": {"c0": c0}}} if c0 else {}
     if fixed:
         tank = dict(preset_dict("spheric_test10_sloshing")["geometry"]["solids"][0])
         tank["motion"] = None
@@ -56,22 +59,24 @@ def main(argv=None):
     ap.add_argument("--out", default="runs/spheric10")
     ap.add_argument("--plot", default=None)
     ap.add_argument("--cost-span", type=float, default=0.0)
+    ap.add_argument("--c0", type=float, default=None)
     args = ap.parse_args(argv)
     results = []
     print("| method | dp [m] | t_exp [s] | t [s] | dt [ms] | p_exp [Pa] | p [Pa] | dp [%] | "
           "RMS [Pa] | run [s] | ms/step |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
-        folder = Path(args.out) / f"{method}_dp{args.dp:g}"
-        report = run(method, args.dp, args.t_end, args.threads, folder)
+        folder = Path(args.out) / f"{method}_dp{args.dp:g}{f'_c{args.c0:g}' if args.c0 else ''}"
+        report = run(method, args.dp, args.t_end, args.threads, folder, c0=args.c0)
         c = compare_with_reference(folder, "spheric_test10", "sensor1", span=SPAN)
+        label = method + (f" c0 {args.c0:g}" if args.c0 else "")
         results.append((method, c, report))
         for p in c["pairs"]:
             t = "-" if p.time is None else f"{p.time:.3f}"
             dt = "-" if p.time is None else f"{1e3 * p.time_error:+.0f}"
             v = "-" if p.value is None else f"{p.value:.0f}"
             dv = "-" if p.value is None else f"{100 * p.value_error:+.0f}"
-            print(f"| {method} | {args.dp:g} | {p.time_ref:.3f} | {t} | {dt} | {p.value_ref:.0f} "
+            print(f"| {label} | {args.dp:g} | {p.time_ref:.3f} | {t} | {dt} | {p.value_ref:.0f} "
                   f"| {v} | {dv} | {c['rms']:.0f} | {report.wall_time_s:.0f} | "
                   f"{ms_per_step(report):.2f} |", flush=True)
     if args.plot:
