@@ -96,6 +96,13 @@ def pose_row(motion, dim: int, t: float) -> np.ndarray:
     return row
 
 
+def carried(row: np.ndarray, r0: np.ndarray) -> np.ndarray:
+    """Points ``r0`` (rows of x, y, z) of a solid at the packed pose ``row``:
+    ``r0 + (R - I)(r0 - c) + d``, as the boundary particles are placed."""
+    rot, centre, shift = row[0:9].reshape(3, 3), row[9:12], row[12:15]
+    return r0 + (r0 - centre) @ (rot - np.eye(3)).T + shift
+
+
 SWEEP_SAMPLES = 2001
 
 
@@ -107,9 +114,7 @@ def swept_bounds(motion, dim: int, lo, hi, t_end: float) -> tuple[list, list]:
     r0 = np.array([_point3(dim, c) for c in corners])
     out_lo, out_hi = np.full(3, np.inf), np.full(3, -np.inf)
     for t in np.linspace(0.0, t_end, SWEEP_SAMPLES):
-        row = pose_row(motion, dim, float(t))
-        rot, centre, shift = row[0:9].reshape(3, 3), row[9:12], row[12:15]
-        r = r0 + (r0 - centre) @ (rot - np.eye(3)).T + shift
+        r = carried(pose_row(motion, dim, float(t)), r0)
         out_lo, out_hi = np.minimum(out_lo, r.min(axis=0)), np.maximum(out_hi, r.max(axis=0))
     keep = [0, 2] if dim == 2 else [0, 1, 2]
     return out_lo[keep].tolist(), out_hi[keep].tolist()

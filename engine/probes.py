@@ -140,7 +140,7 @@ class ProbeSampler:
             start = np.cumsum([0] + [len(w.ids) for w in s])
             backend.set_sensors(np.concatenate([w.ids for w in s]),
                                 np.concatenate([w.weights for w in s]), start,
-                                [w.sample_point for w in s])
+                                [w.sample_point for w in s], [w.solid for w in s])
 
     def metadata(self, probe) -> dict:
         """What the result file records of how a probe measures (beyond its definition)."""

@@ -33,16 +33,17 @@ class WallSensor:
     sample_point: np.ndarray   # where the DBC reading is taken (point + h normal) [m]
     ids: np.ndarray            # mDBC: ids of the boundary particles read
     weights: np.ndarray        # their weights, summing to 1
+    solid: int                 # the solid it sits on (a DBC sample point moves with it)
 
 
-def surface_point(facets, position) -> tuple[np.ndarray, np.ndarray, float]:
-    """Nearest point of the wetted surface to ``position``, the facet's normal there and the
-    distance."""
+def surface_point(facets, position) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """Nearest point of the wetted surface to ``position``, the facet's normal there, the
+    distance and the facet's solid."""
     p = np.asarray(position, float)[None]
     feet = facets.foot_points(p)[0]
     d = np.linalg.norm(feet - p[0], axis=1)
     k = int(np.argmin(d))
-    return feet[k], facets.normal[k], float(d[k])
+    return feet[k], facets.normal[k], float(d[k]), int(facets.solid[k])
 
 
 def _weights(case: Case, probe: WallPressureProbe, point, normal, particles):
@@ -67,7 +68,7 @@ def wall_sensor(case: Case, index: int, particles) -> WallSensor:
     if len(particles.facets) == 0:
         raise CaseError([{"field": field, "message": "a wall_pressure probe needs a solid "
                                                      "surface, and the case has none wetted"}])
-    point, normal, dist = surface_point(particles.facets, probe.position)
+    point, normal, dist, solid = surface_point(particles.facets, probe.position)
     if dist > SURFACE_TOLERANCE * case.dp:
         at = ", ".join(f"{c:.4g}" for c in point)
         raise CaseError([{"field": field,
@@ -80,7 +81,7 @@ def wall_sensor(case: Case, index: int, particles) -> WallSensor:
         if len(ids) == 0:
             raise CaseError([{"field": field, "message": "has no wall particle of the outer "
                                                          "layer within dp of it to read"}])
-    return WallSensor(probe.name, point, normal, point + case.h * normal, ids, weights)
+    return WallSensor(probe.name, point, normal, point + case.h * normal, ids, weights, solid)
 
 
 def wall_sensors(case: Case, particles) -> dict[str, WallSensor]:

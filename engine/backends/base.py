@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.backends.features import Features, make_params
-from engine.motion import SolidMotions
+from engine.motion import SolidMotions, carried
 from engine.neighbours import compute_keys, counting_sort, make_grid, permute, permute_rows
 from engine.timestep import variable_dt
 
@@ -41,6 +41,8 @@ class Backend:
     # The time-averaged wall sensors' integrals since their last sample (set_sensors makes it):
     # part of a checkpoint, so that a resumed run's first averaged sample is the same.
     sensor_acc = None
+    # DBC sensors on moving solids: their sample points at the reference pose, and their solids.
+    sensor_ref = sensor_solid = None
 
     def __init__(self, case, particles, features: Features):
         self.case, self.particles, self.features = case, particles, features
@@ -84,11 +86,19 @@ class Backend:
         return StepOutcome(dt, dt_next, flagged, False, stats[0], stats[1], inside, depth_max)
 
     def place_walls(self, t: float):
-        """Moving solids' particles at their poses for time ``t`` (nothing if none moves)."""
+        """Moving solids' particles at their poses for time ``t`` (nothing if none moves), and
+        the DBC wall sensors' sample points on them."""
         if self.motions is not None:
-            poses = self.motions.poses(t)
+            self.poses = poses = self.motions.poses(t)
             self.wall_speed = self.motions.wall_speed(poses)
             self.move_boundary(poses)
+            if self.sensor_solid is not None:
+                self.set_sensor_points(self._sensor_points())
+
+    def _sensor_points(self) -> np.ndarray:
+        """The DBC sample points (x, y, z columns) at their solids' current poses."""
+        return np.ascontiguousarray(np.array(
+            [carried(self.poses[s], r0) for s, r0 in zip(self.sensor_solid, self.sensor_ref.T)]).T)
 
     def wall_from_fluid(self):
         """mDBC: wall densities from the fluid now (the step does this first; done at set-up
@@ -129,13 +139,18 @@ class Backend:
         a["brow"][a["ids"][:nb]] = np.arange(nb)
         return a
 
-    def sensor_tables(self, ids, weights, start, points) -> dict:
+    def sensor_tables(self, ids, weights, start, points, solids) -> dict:
         """Host arrays of the wall-pressure sensors (see ``set_sensors``): the ids of the
         boundary particles each reads (their rows follow from ``brow``), their weights and
-        offsets, the sample points as (x, y, z) columns; placeholders where the boundary method
+        offsets, the sample points as (x, y, z) columns, at their solids' poses (DBC reads the
+        fluid there; the points move with the solid); placeholders where the boundary method
         reads no such thing."""
         n = len(start) - 1
         pts = np.array([self.point3(p) for p in points], np.float64).reshape(n, 3).T
+        moving = self.motions is not None and any(s in self.motions.moving for s in solids)
+        if self.features.boundary == "dbc" and moving:
+            self.sensor_ref, self.sensor_solid = pts, np.asarray(solids, np.int64)
+            pts = self._sensor_points()
         return {"ids": np.asarray(ids, np.int64) if len(ids) else np.zeros(1, np.int64),
                 "weights": np.asarray(weights, np.float64) if len(ids) else np.zeros(1),
                 "start": np.asarray(start, np.int64), "points": np.ascontiguousarray(pts)}

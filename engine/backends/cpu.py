@@ -77,6 +77,9 @@ class CpuBackend(Backend):
         self.kernels.move_boundary(self.ref_pos, self.ref_normal, self.bsolid, poses, self.nb,
                                    self.pos, self.vel, self.normal)
 
+    def set_sensor_points(self, points):
+        self.sensors["points"][...] = points
+
     def sort_fluid(self):
         nb, nfa = self.nb, self.nfa
         self._keys(nb, nb + nfa, self.status)
@@ -163,10 +166,11 @@ class CpuBackend(Backend):
     def ids_host(self):
         return self.ids
 
-    def set_sensors(self, ids, weights, start, points):
+    def set_sensors(self, ids, weights, start, points, solids):
         """Wall-pressure sensors: with mDBC, the boundary particles (ids) and weights sensor s
-        reads are ``ids[start[s]:start[s + 1]]``; with DBC, it reads the fluid at ``points[s]``."""
-        self.sensors = self.sensor_tables(ids, weights, start, points)
+        reads are ``ids[start[s]:start[s + 1]]``; with DBC, it reads the fluid at ``points[s]``
+        (on solid ``solids[s]``, whose motion carries it)."""
+        self.sensors = self.sensor_tables(ids, weights, start, points, solids)
         n = len(start) - 1
         self.sensor_out = np.zeros((n, 2))
         self.sensor_acc = np.zeros((n, 3))

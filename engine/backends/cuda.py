@@ -1,8 +1,9 @@
 """GPU backend (Numba-CUDA): the particle state in device arrays, advanced by cuda_kernels.
 
-The boundary particles are sorted by cell once, on the host (``Backend.initial_host_state``,
-shared with the CPU), before they are uploaded; the fluid is sorted on the device every step. Host copies are made only for output:
-frames, checkpoints and the rare step that flags particles; probes and the energy guard run
+The boundary particles are sorted by cell on the host (``Backend.initial_host_state``, shared
+with the CPU) before they are uploaded, and again on the device each step where a solid moves;
+the fluid is sorted on the device every step. Host copies are made only for output: frames,
+checkpoints and the rare step that flags particles; probes and the energy guard run
 on the device and return only their sums.
 
 Without a GPU, ``NUMBA_ENABLE_CUDASIM=1`` runs the same kernels in Numba's CUDA simulator (slow:
@@ -235,14 +236,18 @@ class CudaBackend(Backend):
     def ids_host(self):
         return self.ids.copy_to_host()
 
-    def set_sensors(self, ids, weights, start, points):
+    def set_sensors(self, ids, weights, start, points, solids):
         """As ``CpuBackend.set_sensors``; the tables and integrals live on the device."""
         cuda = self.cuda
         self.sensors = {k: cuda.to_device(v)
-                        for k, v in self.sensor_tables(ids, weights, start, points).items()}
+                        for k, v in self.sensor_tables(ids, weights, start, points,
+                                                       solids).items()}
         n = len(start) - 1
         self.sensor_out = cuda.to_device(np.zeros((n, 2)))
         self.sensor_acc = cuda.to_device(np.zeros((n, 3)))
+
+    def set_sensor_points(self, points):
+        self.sensors["points"].copy_to_device(points)
 
     def _sensors_now(self):
         g, gk, s = self.grid, self.gk, self.sensors

@@ -22,6 +22,7 @@ from engine.backends.features import Features
 from engine.case import apply_overrides, case_from_dict
 from engine.geometry import build_particles
 from engine.neighbours import compute_keys, counting_sort
+from engine.probes import ProbeSampler
 from engine.run import Callbacks, Simulation, make_backend
 from tests.engine.cases import tamper_at, tank_2d
 
@@ -208,3 +209,24 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
     assert np.array_equal(cpu.bstart, gpu.bstart.copy_to_host())
     assert np.array_equal(kc, kg)
     assert sorted(zip(kc.tolist(), ic.tolist())) == sorted(zip(kg.tolist(), ig.tolist()))
+
+
+def test_a_dbc_wall_sensor_on_a_rolling_tank_moves_on_the_device_as_on_the_cpu():
+    case = case_from_dict({
+        "name": "roll", "dimension": 2, "resolution": {"dp": 0.025, "h_over_dp": 1.0},
+        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
+                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
+                                 "open": [], "motion": {
+                                     "type": "rotation", "axis_point": [0.0, 0.0],
+                                     "sinusoid": {"amplitude": 20.0, "period": 4.0}}}]},
+        "physics": {"boundary": "dbc"},
+        "probes": [{"type": "wall_pressure", "name": "side", "position": [-0.1, 0.025]}],
+        "time": {"end": 2.0, "output_interval": 1.0, "probe_interval": 0.01}})
+    particles = build_particles(case)
+    feat = Features.from_case(case)
+    cpu, gpu = (make_backend(n, case, particles, feat) for n in ("cpu", "cuda"))
+    for b in (cpu, gpu):
+        ProbeSampler(case, b, particles)
+        b.place_walls(1.0)
+    assert np.array_equal(cpu.sensors["points"], gpu.sensors["points"].copy_to_host())
+    assert not np.allclose(cpu.sensors["points"], cpu.sensor_ref)      # it did turn

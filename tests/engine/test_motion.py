@@ -13,6 +13,7 @@ from engine.analysis import measured, moving_mean, peak
 from engine.backends.features import Features
 from engine.case import CaseError, apply_overrides, case_from_dict
 from engine.geometry import FLUID, build_particles
+from engine.probes import ProbeSampler
 from engine.run import Simulation, make_backend
 from tests.engine.cases import preset, tank_2d
 
@@ -202,3 +203,29 @@ def test_a_fluid_region_cannot_move():
     with pytest.raises(CaseError) as err:
         case_from_dict(data)
     assert err.value.errors[0]["field"] == "geometry.fluid[0].motion"
+
+
+def test_a_dbc_wall_sensor_reads_the_fluid_where_its_wall_has_moved():
+    # DBC reads a wall sensor in the fluid at h from the wall; on a rolling tank that point
+    # turns with the wall: after the tank has turned by 20 degrees about its bottom centre,
+    # the sample point is the analytic rotation of where it started (2D: +x turns to +z).
+    case = case_from_dict({
+        "name": "roll", "dimension": 2, "resolution": {"dp": 0.01, "h_over_dp": 1.3},
+        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
+                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
+                                 "open": [], "motion": {
+                                     "type": "rotation", "axis_point": [0.0, 0.0],
+                                     "sinusoid": {"amplitude": 20.0, "period": 4.0}}}]},
+        "physics": {"boundary": "dbc"},
+        "probes": [{"type": "wall_pressure", "name": "side", "position": [-0.1, 0.025]}],
+        "time": {"end": 2.0, "output_interval": 1.0, "probe_interval": 0.01}})
+    particles = build_particles(case)
+    b = make_backend("cpu", case, particles, Features.from_case(case))
+    ProbeSampler(case, b, particles)
+    start = np.array([-0.1 + case.h, 0.025])
+    assert np.allclose(b.sensors["points"][[0, 2], 0], start, atol=1e-12)
+    b.place_walls(1.0)                                     # a quarter period: 20 degrees
+    a = math.radians(20.0)
+    turned = [start[0] * math.cos(a) - start[1] * math.sin(a),
+              start[0] * math.sin(a) + start[1] * math.cos(a)]
+    assert np.allclose(b.sensors["points"][[0, 2], 0], turned, atol=1e-12)
