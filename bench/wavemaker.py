@@ -9,7 +9,10 @@ reflection from the beach could return. Prints H against theory, the error, and 
 writes the gauge series to a PNG.
 
     python bench/wavemaker.py [--periods 1.0,1.5] [--dp 0.01] [--t-end 10] [--out runs/waves]
-        [--plot docs/wavemaker.png]
+        [--plot docs/wavemaker.png] [--beach 5.0]
+
+``--beach X`` moves the beach (and the flume's end) to start X m from the piston, for longer
+waves, whose reflection would otherwise return before a gauge has seen whole waves.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from engine.run import Simulation  # noqa: E402
 
 G = 9.81
 GAUGES = (1.0, 1.5, 2.0)      # wavelengths from the piston
-BEACH = 5.0                   # where the beach starts [m]
+BEACH = 5.0                   # where the preset's beach starts [m]
 
 
 def wavenumber(period: float, depth: float) -> float:
@@ -60,20 +63,40 @@ def wave_height(t, eta, t0, t1) -> tuple[float | None, int]:
     return (float(np.mean(heights)) if heights else None), len(heights)
 
 
-def run(period, dp, t_end, out):
-    base = preset_dict("piston_wavemaker_2d")
+def lengthened(base: dict, beach: float) -> dict:
+    """The preset with its beach, the flume's end, the water and the domain moved by
+    ``beach - BEACH`` along x."""
+    shift = beach - BEACH
+    flume, slope = (dict(s) for s in base["geometry"]["solids"][:2])
+    flume["max"] = [flume["max"][0] + shift, flume["max"][1]]
+    slope["vertices"] = [[x + shift, z] for x, z in slope["vertices"]]
+    water = dict(base["geometry"]["fluid"][0])
+    water["max"] = [water["max"][0] + shift, water["max"][1]]
+    domain = {"min": base["domain"]["min"],
+              "max": [base["domain"]["max"][0] + shift, base["domain"]["max"][1]]}
+    return {**base, "domain": domain, "geometry": {
+        "fluid": [water], "solids": [flume, slope] + base["geometry"]["solids"][2:]}}
+
+
+def run(period, dp, t_end, out, beach=BEACH):
+    base = lengthened(preset_dict("piston_wavemaker_2d"), beach)
     depth = base["geometry"]["fluid"][0]["max"][1]
     th = theory(period, depth)
     probes = [{"type": "water_height", "name": f"g{n:g}", "position": [n * th["L"]]}
               for n in GAUGES]
     piston = dict(base["geometry"]["solids"][2])
+    # As thick as the wall layers the kernel needs at this dp (the preset's 0.04 m holds them
+    # at its own dp = 0.01 m), growing backwards from its face at x = 0.
+    layers = math.ceil(2 * base["resolution"]["h_over_dp"])
+    piston["min"] = [min(piston["min"][0], -layers * dp), piston["min"][1]]
     piston["motion"] = {**piston["motion"], "sinusoid": {
         **piston["motion"]["sinusoid"], "period": period}, "ramp": 2 * period}
     case = preset_case("piston_wavemaker_2d", resolution={"dp": dp},
                        time={"end": t_end, "output_interval": t_end},
-                       output={"vtk": False}, probes=probes,
-                       geometry={"solids": base["geometry"]["solids"][:2] + [piston]})
-    folder = Path(out) / f"T{period:g}_dp{dp:g}"
+                       output={"vtk": False}, probes=probes, domain=base["domain"],
+                       geometry={"fluid": base["geometry"]["fluid"],
+                                 "solids": base["geometry"]["solids"][:2] + [piston]})
+    folder = Path(out) / f"T{period:g}_dp{dp:g}_beach{beach:g}"
     report = Simulation(case, folder).run()
     stroke = 2 * piston["motion"]["sinusoid"]["amplitude"]
     rows = []
@@ -81,7 +104,7 @@ def run(period, dp, t_end, out):
     for n in GAUGES:
         x = n * th["L"]
         t0 = 3 * period + x / th["cg"] + 2 * period
-        t1 = min(t_end, (2 * BEACH - x) / th["cg"])
+        t1 = min(t_end, (2 * beach - x) / th["cg"])
         s = series[f"g{n:g}"]
         h, waves = wave_height(np.asarray(s["time"]), np.asarray(s["value"]), t0, t1)
         rows.append((n, x, h, waves, t0, t1))
@@ -95,13 +118,15 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=10.0)
     ap.add_argument("--out", default="runs/waves")
     ap.add_argument("--plot", default=None)
+    ap.add_argument("--beach", type=float, default=BEACH)
     args = ap.parse_args(argv)
     print("| T [s] | kd | L [m] | S [m] | H theory [m] | gauge | x [m] | window [s] | waves | "
           "H [m] | error | run [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     results = []
     for period in (float(p) for p in args.periods.split(",")):
-        th, stroke, rows, report, series = run(period, args.dp, args.t_end, args.out)
+        th, stroke, rows, report, series = run(period, args.dp, args.t_end, args.out,
+                                               args.beach)
         results.append((period, th, series))
         h_th = th["H_over_S"] * stroke
         for n, x, h, waves, t0, t1 in rows:
