@@ -7,6 +7,9 @@
 # part cut off keeps what it printed. The packages that machine's Python lacks travel as wheels
 # in .whl/ (scripts/gpu_wheels.sh; README, "GPU backend").
 #   GPU_CHECK_TINY=1 NUMBA_ENABLE_CUDASIM=1 bench/gpu_check.sh   # dry run, minute sizes
+# GPU_CHECK_BUDGET_S (default 460) is the whole check's time: about half for the headline, a
+# quarter for the parity tests, the rest for the rest. A cold start compiles every kernel
+# first (the CPU ones too: several minutes on a 2-core machine), which the dry run allows for.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 export PYTHONUNBUFFERED=1 PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
@@ -23,15 +26,16 @@ if [ "${GPU_CHECK_TINY:-0}" = 1 ]; then
   tiny=(--tiny)
   tests=(-k "guards or dbc_gpu_backend")   # the simulator runs a Python thread per particle
 fi
+budget=${GPU_CHECK_BUDGET_S:-460}
 start=$SECONDS
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null \
   | tee "$out/nvidia_smi.txt"
 failed=()
-timeout 240 "$PY" bench/gpu_benchmark.py --part headline --record "$out/headline.json" \
+timeout $((budget * 52 / 100)) "$PY" bench/gpu_benchmark.py --part headline --record "$out/headline.json" \
   "${tiny[@]}" 2>&1 | tee "$out/headline.log" || failed+=(headline)
-timeout 120 env SPH_CUDA_TESTS=1 "$PY" -m pytest -q -p no:cacheprovider tests/cuda_sim \
+timeout $((budget * 26 / 100)) env SPH_CUDA_TESTS=1 "$PY" -m pytest -q -p no:cacheprovider tests/cuda_sim \
   "${tests[@]}" 2>&1 | tee "$out/parity.log" || failed+=(parity)
-left=$((460 - (SECONDS - start)))
+left=$((budget - (SECONDS - start)))
 timeout "$((left > 10 ? left : 10))" "$PY" bench/gpu_benchmark.py --part rest \
   --record "$out/headline.json" --deadline-s "$((left > 70 ? left - 60 : 10))" "${tiny[@]}" \
   2>&1 | tee "$out/gpu_benchmark.log" || failed+=(rest)
