@@ -80,7 +80,7 @@ def compiled_physics(device) -> dict:
 
 
 # Bound in the bodies' globals by particle_functions, per feature set (see separation_in).
-separation = wall_contact_at = point_sums_at = pair_diffusion = None
+separation = wall_contact_at = point_sums_at = None
 
 
 def separation_in(dim: int):
@@ -92,20 +92,6 @@ def separation_in(dim: int):
         ry = y - pos[1, j] if dim == 3 else 0.0
         return rx, ry, rz, rx * rx + ry * ry + rz * rz
     return separation
-
-
-def pair_diffusion_in(diff: int):
-    """``pair_diffusion(rhoi, rhoj, hyd_i, rx, ry, rz, r2, fac, vol_j, prm, eta2)``: Eq. 1's
-    density diffusion of a pair, Molteni & Colagrossi's ``rho_j - rho_i`` (Eq. 3) less, for
-    Fourtakas et al. (``diff`` 2, Eq. 4), its hydrostatic part; ``hyd_i`` is
-    ``prm.hydro_coef`` times particle i's ``hydrostatic_scale``."""
-    def pair_diffusion(rhoi, rhoj, hyd_i, rx, ry, rz, r2, fac, vol_j, prm, eta2):
-        ddr = rhoj - rhoi
-        if diff == 2:
-            x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
-            ddr -= hydrostatic_density_difference(x_h, rhoi)
-        return density_diffusion_term(ddr, r2, fac, vol_j, prm.diff_coef, eta2)
-    return pair_diffusion
 
 
 def wall_contact_in(dim: int, no_penetration: bool):
@@ -234,8 +220,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     inv_rhoj = 1.0 / rhoj
                     dr += continuity_term(mass, vdotr, fac)
                     if WALL_DIFF:
-                        dr += pair_diffusion(rhoi, rhoj, hyd_i, rx, ry, rz, r2, fac,
-                                             mass * inv_rhoj, prm, eta2)
+                        ddr = rhoj - rhoi
+                        if DIFF == 2:
+                            x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
+                            ddr -= hydrostatic_density_difference(x_h, rhoi)
+                        dr += density_diffusion_term(ddr, r2, fac, mass * inv_rhoj,
+                                                     prm.diff_coef, eta2)
                     visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0_bound,
                                                 0.5 * (rhoi + rhoj), eta2)
                     s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
@@ -255,8 +245,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     inv_rhoj = 1.0 / rhoj
                     dr += continuity_term(mass, vdotr, fac)
                     if DIFF != 0:
-                        dr += pair_diffusion(rhoi, rhoj, hyd_i, rx, ry, rz, r2, fac,
-                                             mass * inv_rhoj, prm, eta2)
+                        ddr = rhoj - rhoi
+                        if DIFF == 2:
+                            x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
+                            ddr -= hydrostatic_density_difference(x_h, rhoi)
+                        dr += density_diffusion_term(ddr, r2, fac, mass * inv_rhoj,
+                                                     prm.diff_coef, eta2)
                     visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0,
                                                 0.5 * (rhoi + rhoj), eta2)
                     s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
@@ -480,7 +474,6 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     build(separation_in(DIM))
     build(wall_contact_in(DIM, NOPEN))
     build(point_sums_in(DIM))
-    build(pair_diffusion_in(DIFF), pair_device)
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),
