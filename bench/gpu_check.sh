@@ -8,8 +8,8 @@
 # in .whl/ (scripts/gpu_wheels.sh; README, "GPU backend").
 #   GPU_CHECK_TINY=1 NUMBA_ENABLE_CUDASIM=1 bench/gpu_check.sh   # dry run, minute sizes
 # GPU_CHECK_BUDGET_S (default 460) is the whole check's time: about half for the headline, a
-# quarter for the parity tests, the rest for the rest. A cold start compiles every kernel
-# first (the CPU ones too: several minutes on a 2-core machine), which the dry run allows for.
+# quarter for the parity tests, the rest for the rest. A fresh machine compiles every kernel
+# first; the simulator's dry run (tests/engine/test_gpu_image.py) gives itself more.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 export PYTHONUNBUFFERED=1 PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"

@@ -48,7 +48,7 @@ def test_the_gpu_check_runs_on_the_gpu_images_packages_plus_the_wheels(tmp_path)
     stdout = _run([str(ROOT / "bench" / "gpu_check.sh")], {
         **env, "PY": py, "OUT": str(out), "GPU_CHECK_WHEELS": str(wheels),
         "GPU_CHECK_SITE": str(tmp_path / "site"), "GPU_CHECK_TINY": "1",
-        # A clean clone compiles every kernel first: 7 minutes for the headline alone here.
+        # Room for the simulator on a loaded machine (its speed varies several-fold).
         "GPU_CHECK_BUDGET_S": "2400", "NUMBA_ENABLE_CUDASIM": "1"}, 2700)
     head = (out / "headline.log").read_text().splitlines()
     assert head[0].startswith(f"Python {version}.") and "numba-cuda 0.30.4" in head[0]
