@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 IMAGE_PYTHON = "3.12"   # the image's CPython (KINDS.md: 3.12.3)
 
@@ -33,6 +35,10 @@ def _run(cmd, env, timeout):
     return r.stdout
 
 
+# Opt-in: the simulator's speed in this rehearsal varied from 2 s to over 4 minutes for the same
+# two tiny steps on this 2-core machine (not yet understood), too erratic for CI's time limit.
+@pytest.mark.skipif(os.environ.get("SPH_GPU_IMAGE_TEST") != "1",
+                    reason="the GPU-image rehearsal runs with SPH_GPU_IMAGE_TEST=1")
 def test_the_gpu_check_runs_on_the_gpu_images_packages_plus_the_wheels(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     venv, wheels, out = tmp_path / "venv", tmp_path / "whl", tmp_path / "out"
