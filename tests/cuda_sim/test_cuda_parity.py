@@ -24,7 +24,7 @@ from engine.geometry import build_particles
 from engine.neighbours import compute_keys, counting_sort
 from engine.probes import ProbeSampler
 from engine.run import Callbacks, Simulation, make_backend
-from tests.engine.cases import tamper_at, tank_2d
+from tests.engine.cases import rolling_tank, tamper_at, tank_2d
 
 STEPS = 3
 
@@ -176,16 +176,7 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
     # bottom wall's outer row, so within 30 steps (under 4 degrees: the wall speed limits dt)
     # about 25 walls change cell. In float64 both backends round the same sums in different
     # orders (1e-16 each).
-    case = case_from_dict({
-        "name": "roll", "dimension": 2, "resolution": {"dp": 0.025, "h_over_dp": 1.0},
-        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
-                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
-                                 "open": [], "motion": {
-                                     "type": "rotation", "axis_point": [0.0, 0.0],
-                                     "sinusoid": {"amplitude": 20.0, "period": 0.1}}}]},
-        "domain": {"min": [-0.22, -0.1135], "max": [0.22, 0.25]},
-        "physics": {"boundary": "mdbc"},
-        "time": {"end": 1.0, "output_interval": 1.0, "probe_interval": 1.0}})
+    case = rolling_tank(domain={"min": [-0.22, -0.1135], "max": [0.22, 0.25]})
     cpu, gpu = _pair(case)
     nb = cpu.nb
     cell_at_start = dict(zip(cpu.ids[:nb].tolist(), cpu.keys[:nb].tolist()))
@@ -212,16 +203,8 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
 
 
 def test_a_dbc_wall_sensor_on_a_rolling_tank_moves_on_the_device_as_on_the_cpu():
-    case = case_from_dict({
-        "name": "roll", "dimension": 2, "resolution": {"dp": 0.025, "h_over_dp": 1.0},
-        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
-                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
-                                 "open": [], "motion": {
-                                     "type": "rotation", "axis_point": [0.0, 0.0],
-                                     "sinusoid": {"amplitude": 20.0, "period": 4.0}}}]},
-        "physics": {"boundary": "dbc"},
-        "probes": [{"type": "wall_pressure", "name": "side", "position": [-0.1, 0.025]}],
-        "time": {"end": 2.0, "output_interval": 1.0, "probe_interval": 0.01}})
+    case = rolling_tank("dbc", period=4.0, probes=[
+        {"type": "wall_pressure", "name": "side", "position": [-0.1, 0.025]}])
     particles = build_particles(case)
     feat = Features.from_case(case)
     cpu, gpu = (make_backend(n, case, particles, feat) for n in ("cpu", "cuda"))

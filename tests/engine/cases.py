@@ -27,6 +27,20 @@ def tank_2d(dp=0.02, depth=0.3, width=0.6, height=0.5, boundary="dbc", end=1.0, 
     return case_from_dict(data)
 
 
+def rolling_tank(boundary="mdbc", dp=0.025, h_over_dp=1.0, period=0.1, **extra) -> Case:
+    """A closed tank 0.2 m x 0.15 m with water 0.05 m deep, rolling 20 degrees about its bottom
+    centre with ``period``; ``extra`` (probes, domain) is merged into the case."""
+    return case_from_dict({
+        "name": "roll", "dimension": 2, "resolution": {"dp": dp, "h_over_dp": h_over_dp},
+        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
+                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
+                                 "open": [], "motion": {
+                                     "type": "rotation", "axis_point": [0.0, 0.0],
+                                     "sinusoid": {"amplitude": 20.0, "period": period}}}]},
+        "physics": {"boundary": boundary},
+        "time": {"end": 1.0, "output_interval": 1.0, "probe_interval": 0.01}, **extra})
+
+
 def free_block(dim=2, dp=0.02, size=0.2, c0=10.0, **physics) -> Case:
     """A fluid block with no walls and no gravity in a large domain."""
     lo, hi = [0.0] * dim, [size] * dim

@@ -15,7 +15,7 @@ from engine.case import CaseError, apply_overrides, case_from_dict
 from engine.geometry import FLUID, build_particles
 from engine.probes import ProbeSampler
 from engine.run import Simulation, make_backend
-from tests.engine.cases import preset, tank_2d
+from tests.engine.cases import preset, rolling_tank, tank_2d
 
 
 def _tank(motion, end=2.0, **extra):
@@ -209,16 +209,8 @@ def test_a_dbc_wall_sensor_reads_the_fluid_where_its_wall_has_moved():
     # DBC reads a wall sensor in the fluid at h from the wall; on a rolling tank that point
     # turns with the wall: after the tank has turned by 20 degrees about its bottom centre,
     # the sample point is the analytic rotation of where it started (2D: +x turns to +z).
-    case = case_from_dict({
-        "name": "roll", "dimension": 2, "resolution": {"dp": 0.01, "h_over_dp": 1.3},
-        "geometry": {"fluid": [{"type": "box", "min": [-0.1, 0.0], "max": [0.1, 0.05]}],
-                     "solids": [{"type": "tank", "min": [-0.1, 0.0], "max": [0.1, 0.15],
-                                 "open": [], "motion": {
-                                     "type": "rotation", "axis_point": [0.0, 0.0],
-                                     "sinusoid": {"amplitude": 20.0, "period": 4.0}}}]},
-        "physics": {"boundary": "dbc"},
-        "probes": [{"type": "wall_pressure", "name": "side", "position": [-0.1, 0.025]}],
-        "time": {"end": 2.0, "output_interval": 1.0, "probe_interval": 0.01}})
+    case = rolling_tank("dbc", dp=0.01, h_over_dp=1.3, period=4.0, probes=[
+        {"type": "wall_pressure", "name": "side", "position": [-0.1, 0.025]}])
     particles = build_particles(case)
     b = make_backend("cpu", case, particles, Features.from_case(case))
     ProbeSampler(case, b, particles)
