@@ -31,10 +31,10 @@ start=$SECONDS
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null \
   | tee "$out/nvidia_smi.txt"
 failed=()
-timeout $((budget * 52 / 100)) "$PY" bench/gpu_benchmark.py --part headline --record "$out/headline.json" \
-  "${tiny[@]}" 2>&1 | tee "$out/headline.log" || failed+=(headline)
-timeout $((budget * 26 / 100)) env SPH_CUDA_TESTS=1 "$PY" -m pytest -q -p no:cacheprovider tests/cuda_sim \
-  "${tests[@]}" 2>&1 | tee "$out/parity.log" || failed+=(parity)
+timeout $((budget * 52 / 100)) "$PY" bench/gpu_benchmark.py --part headline \
+  --record "$out/headline.json" "${tiny[@]}" 2>&1 | tee "$out/headline.log" || failed+=(headline)
+timeout $((budget * 26 / 100)) env SPH_CUDA_TESTS=1 "$PY" -m pytest -q -p no:cacheprovider \
+  tests/cuda_sim "${tests[@]}" 2>&1 | tee "$out/parity.log" || failed+=(parity)
 left=$((budget - (SECONDS - start)))
 timeout "$((left > 10 ? left : 10))" "$PY" bench/gpu_benchmark.py --part rest \
   --record "$out/headline.json" --deadline-s "$((left > 70 ? left - 60 : 10))" "${tiny[@]}" \
