@@ -98,8 +98,13 @@ def run_warnings(case, report) -> list[str]:
                    f"{case.c0:.4g} m/s): above {MACH_LIMIT} the fluid compresses by more than "
                    f"about 10 %, which distorts impact pressures; raise "
                    f"fluid.sound_speed.coefsound or c0")
-    out += sound_speed_warnings(case)
-    return out
+    return out + case_warnings(case)
+
+
+def case_warnings(case) -> list[str]:
+    """What a case's user should hear before a run (``sph check``, the API's check)."""
+    from engine.geometry.meshes import mesh_warnings
+    return sound_speed_warnings(case) + mesh_warnings(case)
 
 
 def sound_speed_warnings(case) -> list[str]:

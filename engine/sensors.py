@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.case import Case, CaseError, WallPressureProbe
+from engine.geometry.facets import nearest_facet
 
 SURFACE_TOLERANCE = 0.5     # dp: how far off the wetted surface a sensor may be given
 ALIGNED = np.cos(np.radians(45.0))
@@ -39,11 +40,8 @@ class WallSensor:
 def surface_point(facets, position) -> tuple[np.ndarray, np.ndarray, float, int]:
     """Nearest point of the wetted surface to ``position``, the facet's normal there, the
     distance and the facet's solid."""
-    p = np.asarray(position, float)[None]
-    feet = facets.foot_points(p)[0]
-    d = np.linalg.norm(feet - p[0], axis=1)
-    k = int(np.argmin(d))
-    return feet[k], facets.normal[k], float(d[k]), int(facets.solid[k])
+    foot, dist, normal, solid = nearest_facet(facets, np.asarray(position, float)[None])
+    return foot[0], normal[0], float(dist[0]), int(solid[0])
 
 
 def _weights(case: Case, probe: WallPressureProbe, point, normal, particles):

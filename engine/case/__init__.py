@@ -23,7 +23,8 @@ from engine.case.probes import (KineticEnergyProbe, PressureProbe, Probe, SurgeF
                                 WallPressureProbe, WaterHeightProbe)
 from engine.case.settings import (FRAME_FIELDS, DensityDiffusion, Domain, FluidProperties, Guards,
                                   Output, Physics, Resolution, SoundSpeed, Time)
-from engine.case.shapes import (BoxShape, FluidShape, PolygonShape, SolidShape, TankShape,
+from engine.case.shapes import (BoxShape, FluidShape, MeshShape, MeshTransform, PolygonShape,
+                                SolidShape, TankShape,
                                 shape_bounds, tank_outer_bounds)
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "KineticEnergyProbe", "PressureProbe", "Probe", "SurgeFrontProbe", "WallPressureProbe",
     "WaterHeightProbe",
     "FRAME_FIELDS", "DensityDiffusion", "Domain", "FluidProperties", "Guards", "Output",
-    "Physics", "Resolution", "SoundSpeed", "Time", "BoxShape", "FluidShape", "PolygonShape",
+    "Physics", "Resolution", "SoundSpeed", "Time", "BoxShape", "FluidShape", "MeshShape",
+    "MeshTransform", "PolygonShape",
     "SolidShape", "TankShape", "shape_bounds", "tank_outer_bounds",
 ]

@@ -8,7 +8,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from engine.case.base import AXES, TANK_FACES
 from engine.case.probes import PressureProbe, SurgeFrontProbe, WallPressureProbe, WaterHeightProbe
-from engine.case.shapes import PolygonShape, TankShape, shape_bounds
+from engine.case.shapes import MeshShape, PolygonShape, TankShape, shape_bounds
 
 if TYPE_CHECKING:
     from engine.case.model import Case
@@ -56,7 +56,42 @@ def _check_polygon(errors, loc, shape, dim):
     return True
 
 
-def _check_shape(errors, loc, shape, dim):
+def _check_mesh(errors, loc, shape, dim, solid: bool):
+    if dim != 3:
+        errors.append(_err(loc + ("type",), "meshes are 3D only; in 2D use a polygon", "mesh"))
+        return False
+    ok = _check_vector(errors, loc + ("transform", "rotate"), shape.transform.rotate, 3,
+                       "rotation")
+    ok = _check_vector(errors, loc + ("transform", "translate"), shape.transform.translate, 3,
+                       "translation") and ok
+    if shape.body == "shell" and not solid:
+        errors.append(_err(loc + ("body",), "a fluid volume must be a closed mesh", "shell"))
+        ok = False
+    if shape.thickness is not None and shape.body != "shell":
+        errors.append(_err(loc + ("thickness",), "is for body: shell; a closed body is filled "
+                                                 "with wall layers", shape.thickness))
+        ok = False
+    if shape.file is not None:
+        errors.append(_err(loc + ("file",), "was not read: load the case with load_case or "
+                                            "case_from_dict, which inline mesh files"))
+        return False
+    if not ok:
+        return False
+    from engine.case.base import CaseError
+    from engine.geometry.meshes import shape_mesh
+    try:
+        shape_mesh(shape, "geometry")
+    except CaseError as exc:
+        for e in exc.errors:
+            errors.append(_err(loc + (("data",) if e["field"].endswith(".data") else ()),
+                               e["message"]))
+        return False
+    return True
+
+
+def _check_shape(errors, loc, shape, dim, solid: bool = True):
+    if isinstance(shape, MeshShape):
+        return _check_mesh(errors, loc, shape, dim, solid)
     if isinstance(shape, PolygonShape):
         return _check_polygon(errors, loc, shape, dim)
     ok = _check_box(errors, loc, shape, dim)
@@ -86,7 +121,8 @@ def consistency_errors(case: Case) -> list[InitErrorDetails]:
                                "would vanish)"))
     shapes_ok = True
     for i, shape in enumerate(case.geometry.fluid):
-        shapes_ok = _check_shape(errors, ("geometry", "fluid", i), shape, dim) and shapes_ok
+        shapes_ok = _check_shape(errors, ("geometry", "fluid", i), shape, dim, solid=False) \
+            and shapes_ok
         if isinstance(shape, TankShape):
             errors.append(_err(("geometry", "fluid", i, "type"), "a tank is a solid", "tank"))
     for i, shape in enumerate(case.geometry.solids):
@@ -163,13 +199,14 @@ def _placement_errors(case: Case) -> list[InitErrorDetails]:
                     errors.append(_err(("geometry", "fluid", i), "lies entirely inside a solid"))
                     break
     else:
-        boxes = [(s.min, s.max) for s in case.geometry.fluid]
+        boxes = [shape_bounds(s) for s in case.geometry.fluid]
         for i, (lo, hi) in enumerate(boxes):
             for j in range(i):
                 if all(a < d and c < b for a, b, c, d in zip(lo, hi, *boxes[j])):
                     errors.append(_err(("geometry", "fluid", i), f"overlaps fluid region {j}"))
             for s in case.geometry.solids:
-                if not isinstance(s, TankShape) and _inside(lo, hi, s.min, s.max, tol):
+                if not isinstance(s, (TankShape, MeshShape)) and _inside(lo, hi, s.min, s.max,
+                                                                         tol):
                     errors.append(_err(("geometry", "fluid", i), "lies entirely inside a solid"))
     for i, probe in enumerate(case.probes):
         if isinstance(probe, (PressureProbe, WallPressureProbe)) and not _inside(

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from engine.case.base import CaseError
 from engine.case.model import Case
+from engine.case.mesh_files import inline_mesh_files
 from engine.case.series_files import inline_series_files
 
 def _loc_to_field(loc) -> str:
@@ -56,11 +57,11 @@ def case_from_dict(data: Any, base_dir: Path | None = None) -> Case:
 
     Types are strict, as the mapping would read in JSON: a number written as a string
     (``dp: "0.002"``) is refused, not converted. YAML-only values (dates) arrive as strings.
-    Motion series files are read and inlined: shipped ones (``refdata:``) always, local paths
+    Motion series and mesh files are read and inlined: shipped ones (``refdata:``) always, local paths
     (relative to ``base_dir``) only when it is given."""
     if not isinstance(data, dict):
         raise CaseError([{"field": "case", "message": "must be a mapping of fields"}])
-    data = inline_series_files(data, base_dir)
+    data = inline_mesh_files(inline_series_files(data, base_dir), base_dir)
     try:
         return Case.model_validate_json(json.dumps(data, default=str), strict=True)
     except ValidationError as exc:

@@ -19,19 +19,21 @@ from engine.case.base import CaseError
 REFDATA = "refdata:"
 
 
-def _read(name: str, base_dir: Path | None, field: str) -> str:
+def read_case_file(name: str, base_dir: Path | None, field: str) -> bytes:
+    """The bytes of a file a case names: shipped (``refdata:``) or beside the case file."""
     if name.startswith(REFDATA):
         folder, _, file = name[len(REFDATA):].partition("/")
         target = resources.files("engine.refdata").joinpath(folder, file)
         if ".." in Path(name[len(REFDATA):]).parts or not target.is_file():
             raise CaseError([{"field": field, "message": f"no shipped data file {name!r}"}])
-        return target.read_text()
+        return target.read_bytes()
     if base_dir is None:
-        raise CaseError([{"field": field, "message": "a series file can be named only in a case "
-                                                     "file loaded from disk (or refdata:...); "
-                                                     "send the time and value arrays instead"}])
+        raise CaseError([{"field": field, "message": "a file can be named only in a case file "
+                                                     "loaded from disk (or refdata:...); send "
+                                                     "its contents instead (series: the time "
+                                                     "and value arrays; meshes: data)"}])
     try:
-        return (base_dir / name).read_text()
+        return (base_dir / name).read_bytes()
     except OSError as exc:
         raise CaseError([{"field": field, "message": f"cannot read {name!r}: {exc.strerror}"}])
 
@@ -68,7 +70,8 @@ def inline_series_files(data: dict, base_dir: Path | None) -> dict:
                 series = motion.get(key)
                 if isinstance(series, dict) and isinstance(series.get("file"), str):
                     field = f"geometry.solids[{i}].motion.{key}.file"
-                    t, v = _columns(_read(series["file"], base_dir, field), series, field)
+                    text = read_case_file(series["file"], base_dir, field).decode("utf-8", "replace")
+                    t, v = _columns(text, series, field)
                     rest = {k: s for k, s in series.items()
                             if k not in ("file", "time_column", "column")}
                     motion = {**motion, key: {**rest, "time": t, "value": v}}

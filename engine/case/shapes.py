@@ -1,4 +1,5 @@
-"""Shapes of fluid regions and solids: boxes, 2D polygons, tanks (walls around an interior)."""
+"""Shapes of fluid regions and solids: boxes, 2D polygons, tanks (walls around an interior), and
+3D triangle meshes (STL/OBJ files)."""
 
 from __future__ import annotations
 
@@ -42,12 +43,59 @@ class TankShape(StrictModel):
     motion: Motion | None = MOTION
 
 
-FluidShape = Annotated[Union[BoxShape, PolygonShape], Field(discriminator="type")]
-SolidShape = Annotated[Union[TankShape, BoxShape, PolygonShape], Field(discriminator="type")]
+class MeshTransform(StrictModel):
+    """Placement of a mesh, applied after its units: scale, then rotate, then translate."""
+    scale: float = Field(1.0, gt=0, description="Uniform scale factor (after the units). "
+                                                "Default 1.")
+    rotate: Vector = Field(default_factory=lambda: [0.0, 0.0, 0.0],
+                           description="Rotations [degrees] about the x, then y, then z axis "
+                                       "through the origin. Default none.")
+    translate: Vector = Field(default_factory=lambda: [0.0, 0.0, 0.0],
+                              description="Translation [m] applied last. Default none.")
+
+
+class MeshShape(StrictModel):
+    """A triangle mesh from an STL or OBJ file (3D only): a closed body, or an open shell given
+    a wall thickness (solids only)."""
+    type: Literal["mesh"] = "mesh"
+    name: str = Field("", description="Label used in messages and outputs.")
+    file: str | None = Field(None, description="The mesh file: a path relative to the case file "
+                                               "(CLI), or refdata:<folder>/<file> for a shipped "
+                                               "one. Loading replaces it by data. A case sent "
+                                               "over the API sends data instead.")
+    data: str | None = Field(None, description="The file's bytes, base64-encoded (what the API "
+                                               "and the web form send).")
+    format: Literal["stl", "obj"] | None = Field(None, description="File format; taken from "
+                                                                   "the file's extension when "
+                                                                   "omitted.")
+    units: Literal["m", "mm", "cm", "in"] = Field(description="Length unit of the file's "
+                                                           "coordinates. Required: CAD exports "
+                                                           "differ and there is no safe default.")
+    transform: MeshTransform = Field(default_factory=MeshTransform,
+                                     description="Scale, rotation and translation applied "
+                                                 "after the units.")
+    body: Literal["closed", "shell"] = Field("closed", description="closed: the mesh bounds a "
+                                             "volume (it must be watertight); shell: an open "
+                                             "surface given walls of `thickness` on its back "
+                                             "side (against its triangles' normals). Fluid "
+                                             "meshes are closed. Default closed.")
+    thickness: float | None = Field(None, gt=0, description="Shell only: wall thickness [m]. "
+                                                            "Default: the wall layers, "
+                                                            "ceil(2h/dp) dp.")
+    motion: Motion | None = MOTION
+
+
+FluidShape = Annotated[Union[BoxShape, PolygonShape, MeshShape], Field(discriminator="type")]
+SolidShape = Annotated[Union[TankShape, BoxShape, PolygonShape, MeshShape],
+                       Field(discriminator="type")]
 
 
 def shape_bounds(shape) -> tuple[list[float], list[float]]:
     """Axis-aligned bounds of a shape (a tank's include its walls only in geometry.py)."""
+    if isinstance(shape, MeshShape):
+        from engine.geometry.meshes import shape_mesh   # parsing needs the mesh library
+        lo, hi = shape_mesh(shape).bounds
+        return lo.tolist(), hi.tolist()
     if isinstance(shape, PolygonShape):
         xs = [v[0] for v in shape.vertices]
         zs = [v[1] for v in shape.vertices]

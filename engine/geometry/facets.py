@@ -1,14 +1,20 @@
-"""Wetted facets: the parts of the solids' surfaces that face fluid (the boundary interface)."""
+"""Wetted facets: the parts of the solids' surfaces that face fluid (the boundary interface).
+
+Analytic shapes give rows: segments in 2D, axis-aligned rectangles in 3D. A mesh gives rows too
+for each of its planes whose triangles tile an axis-aligned rectangle (a box exported as STL is
+then the same surface as a ``box``), and triangles for the rest, searched by an AABB tree.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, box as shapely_box
 
-from engine.case import TANK_FACES, Case, PolygonShape, TankShape
+from engine.case import TANK_FACES, Case, MeshShape, PolygonShape, TankShape
+from engine.geometry.meshes import shape_mesh
 from engine.geometry.regions import (TOL, Region, covered, shape_polygon_2d, solid_regions,
                                      tank_slabs)
 
@@ -18,20 +24,29 @@ class Facets:
     """Wetted facets: segments in 2D (``a``..``b``), axis-aligned rectangles in 3D (``lo``..``hi``).
 
     ``normal`` is the unit normal pointing into the fluid, ``offset`` the plane constant
-    ``normal . x`` of the facet's line or plane.
+    ``normal . x`` of the facet's line or plane. ``meshes`` holds the wetted triangles of mesh
+    solids that are not rows, as ``(solid, SolidMesh)``.
     """
     dim: int
     a: np.ndarray
     b: np.ndarray
     normal: np.ndarray
     solid: np.ndarray
+    meshes: list = field(default_factory=list)
 
     @property
     def offset(self) -> np.ndarray:
         return np.einsum("md,md->m", self.normal, self.a)
 
     def __len__(self) -> int:
-        return len(self.a)
+        return len(self.a) + sum(len(m.faces) for _, m in self.meshes)
+
+    def select(self, rows: np.ndarray, solid: int | None = None) -> "Facets":
+        """The rows selected by the mask ``rows``, and the meshes (those of ``solid`` only when
+        given)."""
+        meshes = [(k, m) for k, m in self.meshes if solid is None or k == solid]
+        return Facets(self.dim, self.a[rows], self.b[rows], self.normal[rows], self.solid[rows],
+                      meshes)
 
     def foot_points(self, points: np.ndarray) -> np.ndarray:
         """Closest point of every facet to every point, shape ``(n, m, dim)``."""
@@ -83,9 +98,52 @@ def _candidate_facets(case: Case):
                 for j, face in enumerate(faces):
                     if face in shape.open:
                         out.append((*box_face(slab.lo, slab.hi, j // 2, j % 2 == 1), k))
+        elif isinstance(shape, MeshShape):
+            out.extend((a, b, n, k) for a, b, n in mesh_rectangles(shape_mesh(shape))[0])
         else:
             for j in range(2 * dim):
                 out.append((*box_face(shape.min, shape.max, j // 2, j % 2 == 1), k))
+    return out
+
+
+def mesh_rectangles(mesh):
+    """The mesh's planes whose triangles tile one axis-aligned rectangle, as ``(lo, hi,
+    normal)`` rows, and the mask of the triangles that are not in one."""
+    rest = np.ones(len(mesh.faces), bool)
+    rows = []
+    axis = np.argmax(np.abs(mesh.normals), axis=1)
+    aligned = np.abs(mesh.normals[np.arange(len(axis)), axis]) > 1 - 1e-12
+    v = mesh.vertices[mesh.faces]
+    area = mesh.area
+    keys = {}
+    for f in np.nonzero(aligned)[0]:
+        ax = int(axis[f])
+        keys.setdefault((ax, mesh.normals[f, ax] > 0, round(float(v[f, 0, ax]), 9)), []).append(f)
+    for (ax, up, _), faces in keys.items():
+        pts = v[faces].reshape(-1, 3)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        span = np.delete(hi - lo, ax)
+        if abs(area[faces].sum() - span.prod()) <= 1e-9 * span.prod():
+            n = np.zeros(3)
+            n[ax] = 1.0 if up else -1.0
+            rows.append((lo, hi, n))
+            rest[faces] = False
+    return rows, rest
+
+
+def _wetted_triangles(case: Case, regions, eps: float) -> list:
+    """``(solid, SolidMesh)`` of the wetted triangles of each mesh solid that are not rows: a
+    triangle is wetted unless another solid covers the point just off its centroid."""
+    out = []
+    for k, shape in enumerate(case.geometry.solids):
+        if not isinstance(shape, MeshShape):
+            continue
+        mesh = shape_mesh(shape)
+        rest = mesh_rectangles(mesh)[1]
+        probe = mesh.vertices[mesh.faces].mean(axis=1) + eps * mesh.normals
+        rest &= ~covered([r for r in regions if r.solid != k], probe, 0.0)
+        if rest.any():
+            out.append((k, mesh.subset(rest)))
     return out
 
 
@@ -144,22 +202,39 @@ def wetted_facets(case: Case, regions: list[Region] | None = None) -> Facets:
             probe = (0.5 * (sa + sb) + eps * n)[None]
             if not covered(regions, probe, 0.0)[0]:
                 pieces.append((sa, sb, n, k))
+    triangles = _wetted_triangles(case, regions, eps) if dim == 3 else []
     if not pieces:
         return Facets(dim, np.zeros((0, dim)), np.zeros((0, dim)), np.zeros((0, dim)),
-                      np.zeros(0, int))
+                      np.zeros(0, int), triangles)
     a, b, n, k = zip(*pieces)
-    return Facets(dim, np.array(a), np.array(b), np.array(n), np.array(k))
+    return Facets(dim, np.array(a), np.array(b), np.array(n), np.array(k), triangles)
 
 
-def surface_distance(facets: Facets, points: np.ndarray, chunk: int = 20000) -> np.ndarray:
+def nearest_facet(facets: Facets, points: np.ndarray, chunk: int = 20000):
+    """For each point the closest wetted-surface point, its distance, the facet's normal and
+    solid: ``(foot, distance, normal, solid)``; infinite distances without facets."""
+    n, dim = points.shape
+    foot, dist = np.full((n, dim), np.nan), np.full(n, np.inf)
+    normal, solid = np.zeros((n, dim)), np.full(n, -1)
+    if len(facets.a):
+        for s in range(0, n, chunk):
+            p = points[s:s + chunk]
+            feet = facets.foot_points(p)
+            d = np.linalg.norm(feet - p[:, None, :], axis=2)
+            best = d.argmin(axis=1)
+            rows = np.arange(len(p))
+            foot[s:s + chunk], dist[s:s + chunk] = feet[rows, best], d[rows, best]
+            normal[s:s + chunk], solid[s:s + chunk] = facets.normal[best], facets.solid[best]
+    for k, mesh in facets.meshes:
+        d, face, f = mesh.closest(points)
+        closer = d < dist
+        foot[closer], dist[closer] = f[closer], d[closer]
+        normal[closer], solid[closer] = mesh.normals[face[closer]], k
+    return foot, dist, normal, solid
+
+
+def surface_distance(facets: Facets, points: np.ndarray) -> np.ndarray:
     """Distance of each point to the nearest wetted facet (infinite without facets)."""
-    if len(facets) == 0:
-        return np.full(len(points), np.inf)
-    out = np.empty(len(points))
-    for s in range(0, len(points), chunk):
-        p = points[s:s + chunk]
-        d = np.linalg.norm(facets.foot_points(p) - p[:, None, :], axis=2)
-        out[s:s + chunk] = d.min(axis=1)
-    return out
+    return nearest_facet(facets, points)[1]
 
 

@@ -15,8 +15,8 @@ import math
 import numpy as np
 import shapely
 
-from engine.case import Case, PolygonShape, TankShape
-from engine.geometry.regions import TOL, Region, shape_polygon_2d
+from engine.case import Case, MeshShape, PolygonShape, TankShape, shape_bounds
+from engine.geometry.regions import TOL, Region, mesh_region, shape_polygon_2d
 
 
 def lattice_origin(case: Case) -> np.ndarray:
@@ -53,10 +53,9 @@ def product_slabs(axes):
 def fluid_slabs(case: Case, shape):
     """Lattice points a fluid region may take (its bounding box, half-open), by slab."""
     origin, dp = lattice_origin(case), case.dp
-    lo, hi = (shape_polygon_2d(shape).bounds[:2], shape_polygon_2d(shape).bounds[2:]) \
-        if isinstance(shape, PolygonShape) else (shape.min, shape.max)
-    axes = [(lattice_axis if isinstance(shape, PolygonShape) else _fluid_axis)(o, a, b, dp)
-            for o, a, b in zip(origin, lo, hi)]
+    lo, hi = shape_bounds(shape)
+    box = not isinstance(shape, (PolygonShape, MeshShape))
+    axes = [(_fluid_axis if box else lattice_axis)(o, a, b, dp) for o, a, b in zip(origin, lo, hi)]
     return product_slabs(axes)
 
 
@@ -64,6 +63,8 @@ def inside_fluid_shape(case: Case, shape, pts) -> np.ndarray:
     """Points a fluid region holds: inside its polygon, or in its box with the box's upper faces
     open (the rule of :func:`fluid_slabs`)."""
     dp = case.dp
+    if isinstance(shape, MeshShape):
+        return mesh_region(shape, -1, 0.0).covers(pts, TOL * dp)
     if isinstance(shape, PolygonShape):
         return shapely.intersects_xy(shape_polygon_2d(shape).buffer(TOL * dp), pts[:, 0],
                                      pts[:, 1])

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from engine.case import Case, PolygonShape, TankShape, tank_outer_bounds
+from engine.case import Case, MeshShape, PolygonShape, TankShape, tank_outer_bounds
 from engine.geometry.facets import Facets, surface_distance
 from engine.geometry.lattice import lattice_axis, lattice_origin, product_slabs
 from engine.geometry.regions import TOL, Region, covered, shape_polygon_2d
@@ -36,8 +36,7 @@ _MERGE = 0.5 * (1 + 1e-3)   # points closer than this many dp are one point
 
 
 def _own(facets: Facets, k: int) -> Facets:
-    sel = facets.solid == k
-    return Facets(facets.dim, facets.a[sel], facets.b[sel], facets.normal[sel], facets.solid[sel])
+    return facets.select(facets.solid == k, solid=k)
 
 
 def _merge_1d(candidates: list[tuple[float, float]], dp: float) -> np.ndarray:
@@ -72,13 +71,16 @@ def anchored_axis(planes, lo: float, hi: float, dp: float, origin: float) -> np.
 
 
 def _face_planes(facets: Facets, dim: int) -> list[list[float]]:
-    """Per axis, the distinct planes of the axis-aligned facets."""
-    planes: list[list[float]] = [[] for _ in range(dim)]
-    for a, n in zip(facets.a, facets.normal):
-        axis = int(np.argmax(np.abs(n)))
-        if abs(abs(n[axis]) - 1.0) < 1e-12 and not any(abs(a[axis] - c) < 1e-12
-                                                        for c in planes[axis]):
-            planes[axis].append(float(a[axis]))
+    """Per axis, the distinct planes of the axis-aligned facets (rows and mesh triangles)."""
+    a = np.concatenate([facets.a] + [m.vertices[m.faces[:, 0]] for _, m in facets.meshes])
+    n = np.concatenate([facets.normal] + [m.normals for _, m in facets.meshes])
+    planes: list[list[float]] = []
+    for axis in range(dim):
+        on = np.abs(np.abs(n[:, axis]) - 1.0) < 1e-12
+        values = np.unique(a[on, axis])
+        # one plane per cluster closer than 1e-12 (the same face, rounded differently)
+        planes.append([float(v) for i, v in enumerate(values)
+                       if i == 0 or v - values[i - 1] >= 1e-12])
     return planes
 
 
@@ -87,6 +89,8 @@ def _box_points(case: Case, shape, own: list[Region], facets: Facets):
     thickness = case.boundary_layers * dp
     if isinstance(shape, TankShape):
         lo, hi = tank_outer_bounds(shape, thickness, dim)
+    elif isinstance(shape, MeshShape):
+        lo, hi = own[0].lo, own[0].hi
     else:
         lo, hi = list(shape.min), list(shape.max)
     origin = lattice_origin(case)

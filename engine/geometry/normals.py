@@ -16,13 +16,15 @@ def interface_points(facets: Facets, points: np.ndarray, dp: float, chunk: int =
     Where two or three facets are equally close and their planes meet, the point is where they
     meet (the corner point): an edge or a vertex. A corner farther than 1.8 times the distance
     (an edge sharper than 67 degrees) is not used: the nearest face is, as in DualSPHysics.
+    Mesh triangles give their exact closest point (on a face, an edge or a vertex: at a concave
+    edge the edge itself, the corner point of Fig. 1c) where it is nearer than every row's.
     Returns ``(interface, distance)``.
     """
     n, dim = points.shape
-    out = np.empty_like(points)
-    dist = np.empty(n)
+    out = np.full_like(points, np.nan)
+    dist = np.full(n, np.inf)
     tol = 1e3 * TOL * dp
-    for s in range(0, n, chunk):
+    for s in range(0, n if len(facets.a) else 0, chunk):
         p = points[s:s + chunk]
         feet = facets.foot_points(p)
         d = np.linalg.norm(feet - p[:, None, :], axis=2)
@@ -47,6 +49,10 @@ def interface_points(facets: Facets, points: np.ndarray, dp: float, chunk: int =
                 foot[i] = corner
         out[s:s + chunk] = foot
         dist[s:s + chunk] = dmin
+    for _, mesh in facets.meshes:
+        d, _, foot = mesh.closest(points)
+        closer = d < dist - tol
+        out[closer], dist[closer] = foot[closer], d[closer]
     return out, dist
 
 

@@ -45,7 +45,7 @@ SKIN = 0.5          # dp: margin of the neighbour lists, rebuilt after a move of
 def unfitted(facets: Facets, origin: np.ndarray, dp: float) -> np.ndarray:
     """Facets the fluid lattice does not fit: not axis-aligned, or on a plane off the lattice's
     cell faces ``origin + i dp``."""
-    out = np.ones(len(facets), bool)
+    out = np.ones(len(facets.a), bool)
     for m, (a, n) in enumerate(zip(facets.a, facets.normal)):
         axis = int(np.argmax(np.abs(n)))
         if abs(abs(n[axis]) - 1.0) < 1e-12:
@@ -55,7 +55,8 @@ def unfitted(facets: Facets, origin: np.ndarray, dp: float) -> np.ndarray:
 
 
 def subset(facets: Facets, sel: np.ndarray) -> Facets:
-    return Facets(facets.dim, facets.a[sel], facets.b[sel], facets.normal[sel], facets.solid[sel])
+    """The rows ``sel`` and all mesh triangles (which the lattice never fits)."""
+    return facets.select(sel)
 
 
 def hydrostatic(case: Case, depth: np.ndarray):

@@ -6,11 +6,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from engine.case import Case, CaseError, PolygonShape, TankShape, shape_bounds, tank_outer_bounds
+from engine.case import (Case, CaseError, MeshShape, PolygonShape, TankShape, shape_bounds,
+                         tank_outer_bounds)
 from engine.geometry.density import BOUNDARY, FLUID, initial_density
 from engine.geometry.facets import Facets, wetted_facets
 from engine.geometry.fluid import fluid_fill
 from engine.geometry.layers import boundary_points
+from engine.geometry.meshes import shape_mesh
 from engine.geometry.normals import interface_points, mdbc_normals
 from engine.geometry.regions import TOL, shape_polygon_2d, solid_regions
 from engine.geometry.thickness import wall_thickness_errors
@@ -46,10 +48,17 @@ def _estimate(case: Case) -> int:
     vol = 0.0
     for shape in case.geometry.fluid:
         lo, hi = shape_bounds(shape)
-        vol += (shape_polygon_2d(shape).area if isinstance(shape, PolygonShape)
-                else float(np.prod(np.subtract(hi, lo))))
+        if isinstance(shape, MeshShape):
+            vol += shape_mesh(shape).volume
+        else:
+            vol += (shape_polygon_2d(shape).area if isinstance(shape, PolygonShape)
+                    else float(np.prod(np.subtract(hi, lo))))
     for shape in case.geometry.solids:
-        if isinstance(shape, TankShape):
+        if isinstance(shape, MeshShape):        # only the wall layers behind its surface
+            mesh = shape_mesh(shape)
+            shell = float(mesh.area.sum()) * (shape.thickness or t)
+            vol += min(shell, mesh.volume) if shape.body == "closed" else shell
+        elif isinstance(shape, TankShape):
             olo, ohi = tank_outer_bounds(shape, t, dim)
             vol += float(np.prod(np.subtract(ohi, olo)) - np.prod(np.subtract(shape.max, shape.min)))
         elif isinstance(shape, PolygonShape):

@@ -1,4 +1,5 @@
-"""Solid regions: which points a solid covers (boxes, 2D polygons, the wall slabs of tanks)."""
+"""Solid regions: which points a solid covers (boxes, 2D polygons, the wall slabs of tanks,
+meshes: a closed body's inside, a shell's walls behind its surface)."""
 
 from __future__ import annotations
 
@@ -9,27 +10,54 @@ import shapely
 from shapely.geometry import Polygon, box as shapely_box
 from shapely.ops import orient
 
-from engine.case import Case, PolygonShape, TankShape, tank_outer_bounds
+from engine.case import Case, MeshShape, PolygonShape, TankShape, tank_outer_bounds
 
 TOL = 1e-6  # geometric tolerance, in units of dp
 
 
 @dataclass
 class Region:
-    """A closed solid region: an axis-aligned box or (2D) a polygon."""
+    """A closed solid region: an axis-aligned box, (2D) a polygon, or (3D) a mesh."""
     solid: int
     lo: np.ndarray | None = None
     hi: np.ndarray | None = None
     polygon: Polygon | None = None
+    mesh: object = None                 # engine.geometry.meshes.SolidMesh
+    thickness: float = 0.0              # of a shell mesh's walls
 
     def covers(self, pts: np.ndarray, tol: float) -> np.ndarray:
+        if self.mesh is not None:
+            return self._mesh_depth(pts, tol) <= self.thickness + tol if not self.mesh.closed \
+                else self._mesh_inside(pts, tol)
         if self.polygon is not None:
             poly = self.polygon.buffer(tol) if tol > 0 else self.polygon
             return shapely.intersects_xy(poly, pts[:, 0], pts[:, 1])
         return np.all((pts >= self.lo - tol) & (pts <= self.hi + tol), axis=1)
 
+    def _mesh_inside(self, pts, tol):
+        out = np.zeros(len(pts), bool)
+        box = np.all((pts >= self.lo - tol) & (pts <= self.hi + tol), axis=1)
+        idx = np.nonzero(box)[0]
+        inside = self.mesh.winding(pts[idx]) >= 0.5
+        if tol > 0:
+            inside |= self.mesh.closest(pts[idx])[0] <= tol
+        out[idx] = inside
+        return out
+
+    def _mesh_depth(self, pts, tol):
+        """A shell: how far behind its surface each point lies (inf in front of it)."""
+        dist, face, foot = self.mesh.closest(pts)
+        side = np.einsum("nd,nd->n", pts - foot, self.mesh.normals[face])
+        return np.where(side <= tol, dist, np.inf)
+
     def distance(self, pts: np.ndarray) -> np.ndarray:
         """Distance of each point to the region (0 inside)."""
+        if self.mesh is not None:
+            if self.mesh.closed:
+                return np.where(self._mesh_inside(pts, 0.0), 0.0, self.mesh.closest(pts)[0])
+            depth = self._mesh_depth(pts, 0.0)
+            return np.where(np.isfinite(depth), np.maximum(depth - self.thickness, 0.0),
+                            self.mesh.closest(pts)[0])
         if self.polygon is not None:
             return shapely.distance(self.polygon, shapely.points(pts))
         return np.linalg.norm(np.maximum(np.maximum(self.lo - pts, pts - self.hi), 0.0), axis=1)
@@ -70,9 +98,20 @@ def solid_regions(case: Case) -> list[Region]:
             regions.extend(tank_slabs(shape, k, t, dim))
         elif isinstance(shape, PolygonShape):
             regions.append(Region(k, polygon=shape_polygon_2d(shape)))
+        elif isinstance(shape, MeshShape):
+            regions.append(mesh_region(shape, k, t))
         else:
             regions.append(Region(k, lo=np.array(shape.min, float), hi=np.array(shape.max, float)))
     return regions
+
+
+def mesh_region(shape: MeshShape, index: int, wall: float) -> Region:
+    """The region of a mesh solid: a shell's walls are ``thickness`` (default ``wall``) deep."""
+    from engine.geometry.meshes import shape_mesh
+    mesh = shape_mesh(shape)
+    lo, hi = mesh.bounds
+    t = 0.0 if shape.body == "closed" else (shape.thickness or wall)
+    return Region(index, lo=lo - t, hi=hi + t, mesh=mesh, thickness=t)
 
 
 def covered(regions, pts, tol) -> np.ndarray:
@@ -80,12 +119,3 @@ def covered(regions, pts, tol) -> np.ndarray:
     for r in regions:
         out |= r.covers(pts, tol)
     return out
-
-
-def inside_shape(shape, pts, dp):
-    if isinstance(shape, PolygonShape):
-        return shapely.intersects_xy(shape_polygon_2d(shape).buffer(TOL * dp), pts[:, 0], pts[:, 1])
-    return np.all((pts >= np.array(shape.min) - TOL * dp) &
-                  (pts <= np.array(shape.max) + TOL * dp), axis=1)
-
-

@@ -6,7 +6,9 @@ side's pressure pushes through the wall. So a solid that cannot hold the layers 
 a run, naming it, rather than run wrong. The test marches inward from points along each wetted
 facet, (k + 1/2) dp deep for every layer k; every such point must lie inside a solid. Points within
 a wall thickness of a facet's ends are left out (the tip of a wedge is thinner than the wall near
-its point, unavoidably and harmlessly); a facet shorter than that is tested at its middle.
+its point, unavoidably and harmlessly); a facet shorter than that is tested at its middle. A mesh
+triangle is tested at its centroid and, where it is large, at points every dp at least a wall
+thickness from its edges.
 """
 
 from __future__ import annotations
@@ -34,21 +36,51 @@ def _samples(a, b, dim: int, margin: float, dp: float) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
 
 
+def _triangle_samples(mesh, margin: float, dp: float):
+    """Sample points of mesh triangles and the normal at each (see the module docstring)."""
+    v = mesh.vertices[mesh.faces]
+    pts, normals = [v.mean(axis=1)], [mesh.normals]
+    edges = np.linalg.norm(v - np.roll(v, 1, axis=1), axis=2)
+    inradius = 2 * mesh.area / edges.sum(axis=1)
+    for f in np.nonzero(inradius > margin + dp)[0]:
+        m = int(np.ceil(edges[f].max() / dp))
+        i, j = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
+        sel = i + j <= m
+        w = np.column_stack([i[sel], j[sel], m - i[sel] - j[sel]]) / m
+        p = w @ v[f]
+        # distance to the edge opposite vertex q: w_q times the triangle's height over it
+        heights = 2 * mesh.area[f] / np.roll(edges[f], -2)
+        p = p[np.all(w * heights >= margin, axis=1)]
+        pts.append(p)
+        normals.append(np.repeat(mesh.normals[f][None], len(p), axis=0))
+    return np.concatenate(pts), np.concatenate(normals)
+
+
+def _held_layers(regions, pts, n, depths, dp):
+    """The sample point with the fewest wall layers behind it, and how many it has."""
+    probes = pts[:, None, :] - depths[None, :, None] * n[:, None, :]
+    layers = len(depths)
+    inside = covered(regions, probes.reshape(-1, pts.shape[1]), TOL * dp).reshape(len(pts),
+                                                                                 layers)
+    if inside.all():
+        return None
+    held = np.where(inside.all(axis=1), layers, np.argmin(inside, axis=1))
+    row = int(np.argmin(held))
+    return int(held[row]), pts[row]
+
+
 def wall_thickness_errors(case: Case, regions: list[Region], facets: Facets) -> list[dict]:
     """One error per solid that is thinner than the wall layers behind part of its surface."""
     dim, dp, layers = case.dimension, case.dp, case.boundary_layers
     depths = (np.arange(layers) + 0.5) * dp
     thin: dict[int, tuple[float, np.ndarray]] = {}
-    for a, b, n, k in zip(facets.a, facets.b, facets.normal, facets.solid):
-        pts = _samples(a, b, dim, layers * dp, dp)
-        probes = pts[:, None, :] - depths[None, :, None] * n[None, None, :]
-        inside = covered(regions, probes.reshape(-1, dim), TOL * dp).reshape(len(pts), layers)
-        if inside.all():
-            continue
-        row = int(np.argmin(inside.all(axis=1)))
-        held = int(np.argmin(inside[row])) if not inside[row].all() else layers
-        if k not in thin or held < thin[k][0]:
-            thin[int(k)] = (held, pts[row])
+    tests = [(_samples(a, b, dim, layers * dp, dp), n, k)
+             for a, b, n, k in zip(facets.a, facets.b, facets.normal, facets.solid)]
+    tests += [(*_triangle_samples(mesh, layers * dp, dp), k) for k, mesh in facets.meshes]
+    for pts, n, k in tests:
+        found = _held_layers(regions, pts, np.broadcast_to(n, pts.shape), depths, dp)
+        if found is not None and (k not in thin or found[0] < thin[k][0]):
+            thin[int(k)] = found
     errors = []
     for k, (held, where) in sorted(thin.items()):
         shape = case.geometry.solids[k]
