@@ -51,6 +51,16 @@ def cmd_check(args) -> int:
         s = case.geometry.solids[i]
         print(f"  solid {i} ({s.type} {s.name!r}): {n:,}")
     print(f"memory estimate: {mem / 2**20:.1f} MiB")
+    from engine.guards import case_warnings
+    for warning in case_warnings(case):
+        print(f"warning: {warning}")
+    if args.preview:
+        try:
+            from engine.preview import write_preview
+        except ImportError as exc:
+            print(f"error: --preview needs matplotlib ({exc})", file=sys.stderr)
+            return 2
+        print(f"preview: {write_preview(case, p, args.preview)}")
     return 0
 
 
@@ -155,6 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate a case; print particle counts and memory")
     c.add_argument("case")
     c.add_argument("--max-particles", type=int, default=50_000_000)
+    c.add_argument("--preview", metavar="PNG", help="also draw the particles (boundary coloured "
+                                                    "by layer, fluid, mDBC normals) into PNG")
     c.set_defaults(func=cmd_check)
     k = sub.add_parser("compare", help="a run's probes against a shipped reference: peaks, RMS, "
                                        "an overlay plot")

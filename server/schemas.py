@@ -139,6 +139,41 @@ class CaseCheck(BaseModel):
     particles: dict[str, Any] | None = None
     memory_bytes: int | None = None
     estimate: Estimate | None = None
+    warnings: list[str] = Field(default_factory=list, description="What the user should know "
+                                "before running it: a mesh turned inside out or of suspect "
+                                "units, a sound speed taken from a thin body of water.")
+
+
+class SceneShape(BaseModel):
+    name: str
+    kind: Literal["fluid", "solid"]
+    type: str
+    vertices: list[list[float]] | None = Field(None, description="3D: triangle corners [m].")
+    faces: list[list[int]] | None = Field(None, description="3D: triangles, indices into "
+                                                           "vertices.")
+    outlines: list[list[list[float]]] | None = Field(None, description="2D: closed outlines "
+                                                                       "(x, z) [m].")
+    decimated: dict[str, int] | None = Field(None, description="Present when a large mesh was "
+                                                               "simplified for the preview: "
+                                                               "its triangles and those sent.")
+
+
+class SceneProbe(BaseModel):
+    name: str
+    type: str
+    position: list[float] | None = Field(None, description="A point probe's position [m].")
+    line: list[list[float]] | None = Field(None, description="A water-height gauge's search "
+                                                             "line: bottom and top [m].")
+
+
+class CaseScene(BaseModel):
+    """A case's geometry for a viewer, in metres (engine.scene.case_scene)."""
+    dimension: int
+    dp: float
+    units: str
+    domain: dict[str, list[float]]
+    shapes: list[SceneShape]
+    probes: list[SceneProbe]
 
 
 class TokenCreate(Strict):

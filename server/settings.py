@@ -28,7 +28,9 @@ class Settings(BaseSettings):
                                                      "Streams); default: a table in the job DB.")
     max_particles: int = Field(5_000_000, gt=0, description="Server-wide particle limit.")
     max_active_jobs_per_user: int = Field(4, gt=0, description="Queued + running per user.")
-    max_body_bytes: int = Field(1_000_000, gt=0, description="Largest request body accepted.")
+    max_body_bytes: int = Field(32_000_000, gt=0, description="Largest request body accepted "
+                                "(a case with its meshes, base64: a binary STL of 400,000 "
+                                "triangles is 20 MB, 27 MB encoded).")
     max_job_seconds: float = Field(24 * 3600, gt=0, description="Run time after which a job is "
                                                                  "stopped (failed, results kept) "
                                                                  "[s].")

@@ -197,7 +197,8 @@ function setCase(obj, { from } = {}) {
   editor.caseObj = obj;
   if (from !== "form") fillForm();
   if (from !== "text") { $("#case-text").value = caseText(obj); $("#text-error").textContent = ""; }
-  drawPreview(obj);
+  updatePreview(obj);
+  updateMeshTargets(obj);
   scheduleCheck();
 }
 
@@ -396,7 +397,97 @@ function fitView(W, H, [xmin, xmax, zmin, zmax], pad) {
   const ox = pad + ((W - 2 * pad) - s * (xmax - xmin)) / 2, oz = H - pad - ((H - 2 * pad) - s * (zmax - zmin)) / 2;
   return { X: x => ox + (x - xmin) * s, Z: z => oz - (z - zmin) * s, s };
 }
-window.addEventListener("resize", () => { if (!$("#view-submit").hidden) drawPreview(editor.caseObj); });
+window.addEventListener("resize", () => { if (!$("#view-submit").hidden && editor.caseObj.dimension !== 3) drawPreview(editor.caseObj); });
+
+/* A 3D case gets the rotatable preview (preview3d.js, three.js) fed by POST /cases/scene as the
+   case changes (debounced); a 2D case, or a browser without WebGL, the side view above. */
+const preview3d = { timer: null, seq: 0, abort: null,
+  ready: new Promise(resolve => {
+    if (window.sphPreview3d) resolve(window.sphPreview3d);
+    else window.addEventListener("sph-preview3d", () => resolve(window.sphPreview3d), { once: true });
+  }) };
+function showPreviewKind(three) {
+  $("#preview").hidden = three;
+  $("#preview3d").hidden = !three;
+  $("#legend-3d").hidden = !three;
+}
+function updatePreview(obj) {
+  clearTimeout(preview3d.timer);
+  if (obj.dimension !== 3) { showPreviewKind(false); drawPreview(obj); return; }
+  if ($("#preview3d").hidden) drawPreview(obj);      // the side view until the 3D scene arrives
+  preview3d.timer = setTimeout(() => loadScene(obj), 400);
+}
+async function loadScene(obj) {
+  const seq = ++preview3d.seq;
+  preview3d.abort?.abort();
+  preview3d.abort = new AbortController();
+  try {
+    const scene = await api("/cases/scene", { method: "POST", body: { case: obj }, signal: preview3d.abort.signal });
+    const viewer = await preview3d.ready;
+    if (seq !== preview3d.seq) return;
+    showPreviewKind(true);
+    if (!viewer.show(scene)) { showPreviewKind(false); drawPreview(obj); $("#preview-note").textContent = "side view (x, z): this browser has no WebGL for the 3D view"; return; }
+    const big = scene.shapes.filter(s => s.decimated).map(s => `${s.name}: ${s.decimated.triangles.toLocaleString("en")} triangles shown as ${s.decimated.sent.toLocaleString("en")}`);
+    $("#preview-note").textContent = ["3D view (z up)", ...big].join(" · ");
+  } catch (e) {
+    if (e.name === "AbortError" || seq !== preview3d.seq) return;
+    $("#preview-note").textContent = e.status === 422 ? `the geometry cannot be drawn yet: ${e.message}` : "the 3D preview is unavailable";
+    if (e.status !== 422) reportError(e);
+  }
+}
+
+/* Attach a mesh file (.stl, .obj) to a mesh shape, or to a new solid: the browser reads the file
+   and puts its bytes, base64-encoded, in the shape's data (the API never reads paths). */
+function meshShapes(obj) {
+  const geo = obj.geometry || {}, out = [];
+  for (const group of ["solids", "fluid"]) (geo[group] || []).forEach((s, i) => { if (s && s.type === "mesh") out.push([group, i, s]); });
+  return out;
+}
+function updateMeshTargets(obj) {
+  $("#mesh-row").hidden = obj.dimension !== 3;
+  const sel = $("#mesh-target"), keep = sel.value;
+  sel.replaceChildren(el("option", { value: "new" }, "a new solid"),
+    ...meshShapes(obj).map(([g, i, s]) => el("option", { value: `${g}.${i}` }, `${g}[${i}]${s.name ? ` (${s.name})` : ""}`)));
+  sel.value = [...sel.options].some(o => o.value === keep) ? keep : "new";
+}
+function toBase64(bytes) {
+  let bin = "";
+  for (let i = 0; i < bytes.length; i += 0x8000) bin += String.fromCharCode.apply(null, bytes.subarray(i, i + 0x8000));
+  return btoa(bin);
+}
+$("#mesh-target").addEventListener("change", ev => {
+  const [g, i] = ev.target.value.split(".");
+  const s = g !== "new" && editor.caseObj.geometry?.[g]?.[Number(i)];
+  if (s && s.units) $("#mesh-units").value = s.units;
+});
+$("#mesh-file").addEventListener("change", async ev => {
+  const file = ev.target.files[0];
+  if (!file) return;
+  try {
+    const data = toBase64(new Uint8Array(await file.arrayBuffer()));
+    const format = file.name.toLowerCase().endsWith(".obj") ? "obj" : "stl";
+    const obj = structuredClone(editor.caseObj);
+    obj.geometry = obj.geometry || {};
+    const target = $("#mesh-target").value, units = $("#mesh-units").value;
+    let where;
+    if (target === "new") {
+      obj.geometry.solids = obj.geometry.solids || [];
+      const name = file.name.replace(/\.[^.]*$/, "").replace(/[^A-Za-z0-9_.-]+/g, "_") || "mesh";
+      obj.geometry.solids.push({ type: "mesh", name, format, units, data });
+      where = `solids[${obj.geometry.solids.length - 1}]`;
+    } else {
+      const [g, i] = target.split(".");
+      const s = obj.geometry[g][Number(i)];
+      delete s.file;
+      Object.assign(s, { data, format, units });
+      where = `${g}[${i}]`;
+    }
+    setCase(obj);
+    $("#mesh-target").value = where.replace(/\[(\d+)\]/, ".$1");
+    showBanner(`Attached ${file.name} (${fmt(file.size / 1024, 3)} KiB, ${units}) to ${where}`, "info");
+  } catch (e) { showBanner(`Could not read ${file.name}: ${e.message}`); }
+  ev.target.value = "";
+});
 
 /* --------------------------------------------------------------- jobs ---- */
 function progressText(job) {

@@ -27,7 +27,7 @@ def _loc_to_field(loc) -> str:
 # Discriminator tags pydantic puts in error locations (``probes.0.pressure.position``): a user
 # wrote ``probes[0].position``.
 _TAGS = ("box", "polygon", "tank", "pressure", "water_height", "kinetic_energy", "wall_pressure",
-         "surge_front", "rotation", "translation")
+         "surge_front", "rotation", "translation", "mesh")
 
 
 def _friendly(err: dict) -> dict[str, str]:

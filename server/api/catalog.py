@@ -5,14 +5,16 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Query
+from fastapi.responses import JSONResponse
 
+from engine.case import CaseError, case_from_dict
 from engine.presets import preset_dict, preset_names
 from engine.refdata import REFERENCES, references
 from server.api.jobs import _probe_series
 from server.compare import UnitsMismatch, check_units, compare_series, to_reference_units
 from server.deps import ServicesDep, UserDep
-from server.jobs import ApiError, resolve_case, validate_case
-from server.schemas import CaseCheck, ErrorResponse, JobCreate
+from server.jobs import ApiError, case_errors, resolve_case, validate_case
+from server.schemas import CaseCheck, CaseScene, ErrorResponse, JobCreate
 
 router = APIRouter(tags=["catalog"])
 
@@ -52,9 +54,28 @@ def check_case(body: JobCreate, services: ServicesDep, user: UserDep):
         if exc.status != 422:
             raise
         return {"valid": False, "errors": exc.detail}
+    from engine.guards import case_warnings
     return {"valid": True, "errors": [], "particles": counts,
             "memory_bytes": _memory_estimate(case, counts),
-            "estimate": services.jobs.estimate(case, counts)}
+            "estimate": services.jobs.estimate(case, counts), "warnings": case_warnings(case)}
+
+
+@router.post("/cases/scene", response_model=CaseScene,
+             responses={401: {"model": ErrorResponse}, 422: {"model": ErrorResponse}})
+def case_scene(body: JobCreate, services: ServicesDep, user: UserDep):
+    """A case's geometry for a viewer, in metres: per fluid and solid shape a triangle soup (3D;
+    a tank as its wall slabs, a mesh as placed) or outlines (2D), the domain and the probes.
+    The web form's 3D preview calls this as the user edits; a bad case is 422 naming its
+    fields. Particles are not counted here (POST /cases/check does that)."""
+    from engine.scene import case_scene as scene_of
+    data, _ = resolve_case(body)
+    try:
+        scene = scene_of(case_from_dict(data))
+    except CaseError as exc:
+        raise ApiError(422, case_errors(exc, "case")) from None
+    except RecursionError:
+        raise ApiError(422, [{"field": "case", "message": "is nested too deeply"}]) from None
+    return JSONResponse(scene)     # large meshes: skip re-validating every vertex
 
 
 @router.get("/compare", responses={401: {"model": ErrorResponse}, 404: {"model": ErrorResponse},

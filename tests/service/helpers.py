@@ -61,3 +61,31 @@ def probe_events(events) -> dict[str, list[tuple[int, float, float]]]:
             value = float("nan") if data["value"] is None else data["value"]
             out.setdefault(data["probe"], []).append((data["index"], data["t"], value))
     return out
+
+
+def stl_box(lo, hi) -> bytes:
+    """A closed box as a binary STL (trimesh writes it)."""
+    import numpy as np
+    import trimesh
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    m = trimesh.creation.box(extents=hi - lo)
+    m.apply_translation((lo + hi) / 2)
+    return m.export(file_type="stl")
+
+
+def mesh_case(dp=0.02) -> dict:
+    """A small 3D case: a tank, a box of water and a block given as an STL mesh (in mm)."""
+    import base64
+    block = stl_box([300, 150, 0], [380, 250, 80])        # mm
+    return {"name": "mesh_block_3d", "dimension": 3, "resolution": {"dp": dp},
+            "geometry": {
+                "fluid": [{"type": "box", "name": "water", "min": [0, 0, 0],
+                           "max": [0.16, 0.4, 0.16]}],
+                "solids": [{"type": "tank", "name": "tank", "min": [0, 0, 0],
+                            "max": [0.5, 0.4, 0.3]},
+                           {"type": "mesh", "name": "block", "format": "stl", "units": "mm",
+                            "data": base64.b64encode(block).decode()}]},
+            "physics": {"boundary": "mdbc"},
+            "time": {"end": 0.05, "output_interval": 0.01, "probe_interval": 0.005},
+            "probes": [{"type": "pressure", "name": "p_wall", "position": [0.49, 0.2, 0.02]},
+                       {"type": "water_height", "name": "h_mid", "position": [0.25, 0.2]}]}

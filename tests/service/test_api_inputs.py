@@ -71,6 +71,9 @@ HOSTILE = [
      "no reference"),
     ("post", "/cases/check", {"json": {"preset": "dam_break_2d", "overrides": {
         "resolution": {"dp": -1}}}}, 200, "greater than 0"),
+    ("post", "/cases/scene", {"json": {"preset": "dam_break_2d", "overrides": {
+        "resolution": {"dp": -1}}}}, 422, "greater than 0"),
+    ("post", "/cases/scene", {"json": {"case": {"dimension": 3}}}, 422, "case.resolution"),
 ]
 
 
