@@ -210,9 +210,11 @@ def wetted_facets(case: Case, regions: list[Region] | None = None) -> Facets:
     return Facets(dim, np.array(a), np.array(b), np.array(n), np.array(k), triangles)
 
 
-def nearest_facet(facets: Facets, points: np.ndarray, chunk: int = 20000):
+def nearest_facet(facets: Facets, points: np.ndarray, reach: float = np.inf,
+                  chunk: int = 20000):
     """For each point the closest wetted-surface point, its distance, the facet's normal and
-    solid: ``(foot, distance, normal, solid)``; infinite distances without facets."""
+    solid: ``(foot, distance, normal, solid)``; infinite distances without facets. Mesh
+    triangles farther than ``reach`` are not searched."""
     n, dim = points.shape
     foot, dist = np.full((n, dim), np.nan), np.full(n, np.inf)
     normal, solid = np.zeros((n, dim)), np.full(n, -1)
@@ -226,15 +228,16 @@ def nearest_facet(facets: Facets, points: np.ndarray, chunk: int = 20000):
             foot[s:s + chunk], dist[s:s + chunk] = feet[rows, best], d[rows, best]
             normal[s:s + chunk], solid[s:s + chunk] = facets.normal[best], facets.solid[best]
     for k, mesh in facets.meshes:
-        d, face, f = mesh.closest(points)
+        d, face, f = mesh.closest(points, reach)
         closer = d < dist
         foot[closer], dist[closer] = f[closer], d[closer]
         normal[closer], solid[closer] = mesh.normals[face[closer]], k
     return foot, dist, normal, solid
 
 
-def surface_distance(facets: Facets, points: np.ndarray) -> np.ndarray:
-    """Distance of each point to the nearest wetted facet (infinite without facets)."""
-    return nearest_facet(facets, points)[1]
+def surface_distance(facets: Facets, points: np.ndarray, reach: float = np.inf) -> np.ndarray:
+    """Distance of each point to the nearest wetted facet (infinite without facets); exact
+    within ``reach``, some larger value beyond."""
+    return nearest_facet(facets, points, reach)[1]
 
 

@@ -54,11 +54,11 @@ def _rows(case, regions, facets_off, bpos, iface, layer):
     """Ghost nodes of the walls' outer layer on the facets the lattice does not fit: the
     first fluid row, dp/2 outside the surface, spaced as the wall's particles."""
     dp = case.dp
-    on = (layer == 0) & (surface_distance(facets_off, iface) < 1e3 * TOL * dp)
+    on = (layer == 0) & (surface_distance(facets_off, iface, dp) < 1e3 * TOL * dp)
     rows = 2 * iface[on] - bpos[on]
     clear = np.ones(len(rows), bool)
     for r in regions:
-        clear &= r.distance(rows) >= (0.5 - TOL) * dp
+        clear &= r.distance(rows, dp) >= (0.5 - TOL) * dp
     return rows[clear]
 
 
@@ -74,7 +74,7 @@ def fluid_fill(case: Case, regions: list[Region], facets: Facets, bpos, iface, l
     n = len(case.geometry.fluid)
     if len(off) == 0 or len(lat) == 0:
         return FluidFill(lat, owner, surface, n)
-    far = surface_distance(off, lat) >= (1 - TOL) * dp
+    far = surface_distance(off, lat, 2 * dp) >= (1 - TOL) * dp
     rows = _rows(case, regions, off, bpos, iface, layer)
     row_owner = _owner(case, rows)
     rows, row_owner = rows[row_owner >= 0], row_owner[row_owner >= 0]

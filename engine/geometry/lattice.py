@@ -78,5 +78,5 @@ def fluid_mask(case: Case, shape, pts, regions: list[Region]):
     for r in regions:
         idx = np.nonzero(inside)[0]
         if len(idx):
-            inside[idx[r.distance(pts[idx]) < (0.5 - TOL) * case.dp]] = False
+            inside[idx[r.distance(pts[idx], case.dp) < (0.5 - TOL) * case.dp]] = False
     return inside

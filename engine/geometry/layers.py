@@ -124,7 +124,8 @@ def _in_wall(case: Case, pts, own: list[Region], facets: Facets) -> np.ndarray:
     inside = covered(own, pts, TOL * dp)
     idx = np.nonzero(inside)[0]
     if len(idx):
-        near = surface_distance(facets, pts[idx]) <= case.boundary_layers * dp + TOL * dp
+        wall = case.boundary_layers * dp + TOL * dp
+        near = surface_distance(facets, pts[idx], wall) <= wall
         inside[idx[~near]] = False
     return inside
 
@@ -174,5 +175,6 @@ def boundary_points(case: Case, regions: list[Region], facets: Facets):
     if not pts:
         return np.zeros((0, dim)), np.zeros(0, np.int64)
     pts, owner = np.concatenate(pts), np.concatenate(owner)
-    keep = merge_close(pts, surface_distance(facets, pts), case.dp)
+    keep = merge_close(pts, surface_distance(facets, pts, (case.boundary_layers + 1) * case.dp),
+                       case.dp)
     return pts[keep], owner[keep]

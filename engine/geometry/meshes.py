@@ -37,6 +37,9 @@ class SolidMesh:
     closed: bool
     warnings: list[str] = field(default_factory=list)
     _tree: object = None
+    _winding: object = None
+    _centroids: object = None
+    _radius: float = 0.0
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -60,23 +63,47 @@ class SolidMesh:
 
     def winding(self, points: np.ndarray) -> np.ndarray:
         """Generalised winding number: 1 inside a closed mesh, 0 outside."""
-        import igl
         if len(points) == 0:
             return np.zeros(0)
-        return igl.fast_winding_number(self.vertices, self.faces, np.ascontiguousarray(points))
+        if self._winding is None:
+            import igl
+            self._winding = igl.FastWindingNumberBVH()
+            self._winding.init(self.vertices, self.faces)
+        return self._winding.winding_number(np.ascontiguousarray(points, float))
 
-    def closest(self, points: np.ndarray):
-        """Distance, triangle index and closest point of the mesh for every point."""
-        import igl
-        if len(points) == 0 or len(self.faces) == 0:
-            n = len(points)
-            return np.full(n, np.inf), np.zeros(n, np.int64), np.full((n, 3), np.nan)
+    def closest(self, points: np.ndarray, reach: float = np.inf):
+        """Distance, triangle index and closest point of the mesh for every point within
+        ``reach`` of it; farther points get an infinite distance, triangle -1 and no point.
+
+        The AABB search is slow for points far from a fine mesh (every box is about as near),
+        so those are told apart first by a lower bound: the distance to the nearest triangle
+        centroid less the largest centroid-to-vertex distance."""
+        n = len(points)
+        dist, face, foot = np.full(n, np.inf), np.full(n, -1, np.int64), np.full((n, 3), np.nan)
+        if n == 0 or len(self.faces) == 0:
+            return dist, face, foot
+        self._build()
+        idx = np.arange(n)
+        if np.isfinite(reach):
+            d = self._centroids.query(points, distance_upper_bound=reach + self._radius)[0]
+            idx = np.nonzero(d - self._radius < reach)[0]
+        d2, f, c = self._tree.squared_distance(self.vertices, self.faces,
+                                               np.ascontiguousarray(points[idx], float))
+        near = d2 <= reach * reach
+        idx = idx[near]
+        dist[idx], face[idx], foot[idx] = np.sqrt(d2[near]), f[near], c[near]
+        return dist, face, foot
+
+    def _build(self):
         if self._tree is None:
+            import igl
+            from scipy.spatial import cKDTree
+            centroids = self.vertices[self.faces].mean(axis=1)
+            self._radius = float(np.max(np.linalg.norm(
+                self.vertices[self.faces] - centroids[:, None], axis=2)))
+            self._centroids = cKDTree(centroids)
             self._tree = igl.AABB()
             self._tree.init(self.vertices, self.faces)
-        d2, face, foot = self._tree.squared_distance(self.vertices, self.faces,
-                                                     np.ascontiguousarray(points, float))
-        return np.sqrt(d2), face, foot
 
 
 def _decode(shape, field_name: str) -> bytes:

@@ -117,7 +117,7 @@ def _contacts(x, near: Facets, dp: float):
     """Particles touching a wall (dp/2 off it, within 2 % of dp) and, for each wall they touch,
     the unit vectors out of it: ``(rows, outward (k, m, dim), touching (k, m))``."""
     reach = (0.5 + 0.02) * dp
-    rows = np.nonzero(surface_distance(near, x) < reach)[0]
+    rows = np.nonzero(surface_distance(near, x, reach) < reach)[0]
     offset = x[rows][:, None, :] - near.foot_points(x[rows])
     dist = np.linalg.norm(offset, axis=2)
     touching = dist < reach
@@ -144,7 +144,7 @@ def _hold_in_contact(vec, contacts):
 def _clear(trial, regions, dp):
     ok = np.ones(len(trial), bool)
     for r in regions:
-        ok &= r.distance(trial) >= (0.5 - TOL) * dp
+        ok &= r.distance(trial, dp) >= (0.5 - TOL) * dp
     return ok
 
 
@@ -157,7 +157,7 @@ def pack(case: Case, fluid: np.ndarray, surface: np.ndarray, bpos: np.ndarray,
     if len(near) == 0 or len(fluid) == 0:
         return fluid
     dp, g = case.dp, case.gravity_magnitude
-    band = np.nonzero(surface_distance(near, fluid) < BAND * dp)[0]
+    band = np.nonzero(surface_distance(near, fluid, BAND * dp) < BAND * dp)[0]
     if len(band) == 0:
         return fluid
     others = np.setdiff1d(np.arange(len(fluid)), band)

@@ -34,30 +34,44 @@ class Region:
             return shapely.intersects_xy(poly, pts[:, 0], pts[:, 1])
         return np.all((pts >= self.lo - tol) & (pts <= self.hi + tol), axis=1)
 
+    def _near_box(self, pts, reach):
+        return np.nonzero(np.all((pts >= self.lo - reach) & (pts <= self.hi + reach), axis=1))[0]
+
     def _mesh_inside(self, pts, tol):
         out = np.zeros(len(pts), bool)
-        box = np.all((pts >= self.lo - tol) & (pts <= self.hi + tol), axis=1)
-        idx = np.nonzero(box)[0]
+        idx = self._near_box(pts, tol)
         inside = self.mesh.winding(pts[idx]) >= 0.5
         if tol > 0:
-            inside |= self.mesh.closest(pts[idx])[0] <= tol
+            inside |= self.mesh.closest(pts[idx], tol)[0] <= tol
         out[idx] = inside
         return out
 
     def _mesh_depth(self, pts, tol):
-        """A shell: how far behind its surface each point lies (inf in front of it)."""
-        dist, face, foot = self.mesh.closest(pts)
+        """A shell: how far behind its surface each point lies (inf in front of it or farther
+        than its thickness)."""
+        dist, face, foot = self.mesh.closest(pts, self.thickness + tol)
         side = np.einsum("nd,nd->n", pts - foot, self.mesh.normals[face])
         return np.where(side <= tol, dist, np.inf)
 
-    def distance(self, pts: np.ndarray) -> np.ndarray:
-        """Distance of each point to the region (0 inside)."""
+    def _mesh_distance(self, pts, reach):
+        out = np.full(len(pts), np.inf)
+        idx = self._near_box(pts, reach)
+        p = pts[idx]
+        d = self.mesh.closest(p, reach + self.thickness)[0]
+        if self.mesh.closed:
+            d[self.mesh.winding(p) >= 0.5] = 0.0
+        else:
+            depth = self._mesh_depth(p, 0.0)
+            behind = np.isfinite(depth)
+            d[behind] = np.maximum(depth[behind] - self.thickness, 0.0)
+        out[idx] = d
+        return out
+
+    def distance(self, pts: np.ndarray, reach: float = np.inf) -> np.ndarray:
+        """Distance of each point to the region (0 inside); exact within ``reach`` of it, some
+        larger value beyond (a mesh's search is cut there)."""
         if self.mesh is not None:
-            if self.mesh.closed:
-                return np.where(self._mesh_inside(pts, 0.0), 0.0, self.mesh.closest(pts)[0])
-            depth = self._mesh_depth(pts, 0.0)
-            return np.where(np.isfinite(depth), np.maximum(depth - self.thickness, 0.0),
-                            self.mesh.closest(pts)[0])
+            return self._mesh_distance(pts, reach)
         if self.polygon is not None:
             return shapely.distance(self.polygon, shapely.points(pts))
         return np.linalg.norm(np.maximum(np.maximum(self.lo - pts, pts - self.hi), 0.0), axis=1)

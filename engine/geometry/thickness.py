@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.case import Case
+from engine.case import Case, MeshShape
 from engine.geometry.facets import Facets
+from engine.geometry.meshes import shape_mesh
 from engine.geometry.regions import TOL, Region, covered
 
 
@@ -91,5 +92,17 @@ def wall_thickness_errors(case: Case, regions: list[Region], facets: Facets) -> 
                                   f"({at}) m: walls must be at least ceil(2h/dp) dp = "
                                   f"{layers * dp:.4g} m thick so that the kernel support of the "
                                   f"fluid beside them does not reach through; make the solid "
-                                  f"thicker, or lower dp or h/dp"})
+                                  f"thicker, or lower dp or h/dp{_units_hint(shape, layers * dp)}"})
     return errors
+
+
+def _units_hint(shape, wall: float) -> str:
+    """For a mesh smaller than two walls: its size and units, which may be wrong."""
+    if not isinstance(shape, MeshShape):
+        return ""
+    lo, hi = shape_mesh(shape).bounds
+    size = float(max(hi - lo))
+    if size >= 2 * wall:
+        return ""
+    return (f" (the whole mesh is {size:.3g} m across, read in units {shape.units!r}: are its "
+            "units right?)")
