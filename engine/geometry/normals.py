@@ -24,6 +24,8 @@ def interface_points(facets: Facets, points: np.ndarray, dp: float, chunk: int =
     out = np.full_like(points, np.nan)
     dist = np.full(n, np.inf)
     tol = 1e3 * TOL * dp
+    plane = np.unique(np.round(np.column_stack([facets.normal, facets.offset]), 9), axis=0,
+                      return_inverse=True)[1].ravel()
     for s in range(0, n if len(facets.a) else 0, chunk):
         p = points[s:s + chunk]
         feet = facets.foot_points(p)
@@ -33,9 +35,13 @@ def interface_points(facets: Facets, points: np.ndarray, dp: float, chunk: int =
         rows = np.arange(len(p))
         foot = feet[rows, best]
         dmin = d[rows, best]
-        for i in np.nonzero((d[rows, order[:, 1]] - dmin < tol) if d.shape[1] > 1 else [])[0]:
+        # Pieces of one face (split where other solids cover it) are one plane: only points
+        # tied between two planes or more are corners.
+        tied = d - dmin[:, None] < tol
+        corner = (np.where(tied, plane, -1).max(axis=1)
+                  != np.where(tied, plane, len(plane)).min(axis=1))
+        for i in np.nonzero(corner)[0]:
             ties = [m for m in order[i] if d[i, m] - dmin[i] < tol]
-            # Pieces of one face (split where other solids cover it) are one plane.
             planes = np.unique(np.round(np.column_stack(
                 [facets.normal[ties], facets.offset[ties]]), 9), axis=0)
             if len(planes) < 2:

@@ -24,6 +24,7 @@ The result is still water at rest against any wall, with the particle count of t
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from engine.case import Case
@@ -71,7 +72,8 @@ class _Pairs:
     among themselves), rebuilt once a band particle has moved SKIN/2 since the last build."""
 
     def __init__(self, case, fixed, fixed_surf):
-        self.case, self.fixed, self.fixed_surf = case, fixed, fixed_surf
+        self.case, self.fixed = case, fixed
+        self.fixed_state = hydrostatic(case, fixed_surf - fixed[:, -1])   # they do not move
         self.tree_fixed = cKDTree(fixed)
         self.reach = 2 * case.h + SKIN * case.dp
         self.built_at = None
@@ -98,26 +100,58 @@ def _residual(case, x, surf, pairs: _Pairs):
     rho_i, p_i = hydrostatic(case, surf - x[:, -1])
     acc = np.tile(np.asarray(case.gravity_vector, float), (len(x), 1))
     ksum = mass / rho_i * alpha
-    for (i, j), pts, surfaces in ((pairs.held, pairs.fixed, pairs.fixed_surf),
-                                  (pairs.own, x, surf)):
-        r = x[i] - pts[j]
-        q = np.sqrt(np.einsum("kd,kd->k", r, r)) / h
-        inside = q < 2.0
-        i, j, r, q = i[inside], j[inside], r[inside], q[inside]
-        rho_j, p_j = hydrostatic(case, surfaces[j] - pts[j, -1])
-        t = 1.0 - 0.5 * q
-        s = -mass * (p_i[i] + p_j) / (rho_i[i] * rho_j) * grad * t ** 3
-        for d in range(dim):
-            acc[:, d] += np.bincount(i, s * r[:, d], minlength=len(x))
-        ksum += np.bincount(i, mass / rho_j * alpha * t ** 4 * (2 * q + 1), minlength=len(x))
+    for (i, j), pts, (rho, p) in ((pairs.held, pairs.fixed, pairs.fixed_state),
+                                  (pairs.own, x, (rho_i, p_i))):
+        _add_pair_terms(i, j, x, pts, rho_i, p_i, rho, p, mass, h, alpha, grad, acc, ksum)
     return acc, ksum
 
 
-def _contacts(x, near: Facets, dp: float):
+@njit(cache=True)
+def _add_pair_terms(i, j, x, pts, rho_i, p_i, rho_j, p_j, mass, h, alpha, grad, acc, ksum):
+    """Eq. 5's pressure term (no viscosity) and the kernel sum over the pairs (i, j)."""
+    dim = x.shape[1]
+    for k in range(len(i)):
+        a, b = i[k], j[k]
+        r2 = 0.0
+        for d in range(dim):
+            r2 += (x[a, d] - pts[b, d]) ** 2
+        q = np.sqrt(r2) / h
+        if q >= 2.0:
+            continue
+        t = 1.0 - 0.5 * q
+        s = -mass * (p_i[a] + p_j[b]) / (rho_i[a] * rho_j[b]) * grad * t ** 3
+        for d in range(dim):
+            acc[a, d] += s * (x[a, d] - pts[b, d])
+        ksum[a] += mass / rho_j[b] * alpha * t ** 4 * (2 * q + 1)
+
+
+class _Nearness:
+    """Which moving points lie within some distance of fixed geometry, searching again only
+    where it may be so: the last distance found (capped at ``cap``) less the distance moved
+    since is a lower bound (searching a fine mesh is the costly part of packing)."""
+
+    def __init__(self, distance, x, cap: float):
+        self.distance, self.cap = distance, cap
+        self.at, self.d = x.copy(), self._search(x)
+
+    def _search(self, x):
+        return np.minimum(self.distance(x, self.cap), self.cap)
+
+    def within(self, x, level: float) -> np.ndarray:
+        """Indices of the points of ``x`` nearer than ``level``. Any point and its distance
+        bound every other position (triangle inequality), so each search is kept."""
+        bound = self.d - np.linalg.norm(x - self.at, axis=1)
+        idx = np.nonzero(bound < level)[0]
+        d = self._search(x[idx])
+        self.at[idx], self.d[idx] = x[idx], d
+        return idx[d < level]
+
+
+def _contacts(x, near: Facets, nearness: _Nearness, dp: float):
     """Particles touching a wall (dp/2 off it, within 2 % of dp) and, for each wall they touch,
     the unit vectors out of it: ``(rows, outward (k, m, dim), touching (k, m))``."""
     reach = (0.5 + 0.02) * dp
-    rows = np.nonzero(surface_distance(near, x, reach) < reach)[0]
+    rows = nearness.within(x, reach)
     offset = x[rows][:, None, :] - near.foot_points(x[rows])
     dist = np.linalg.norm(offset, axis=2)
     touching = dist < reach
@@ -141,11 +175,17 @@ def _hold_in_contact(vec, contacts):
     vec[rows] = v
 
 
-def _clear(trial, regions, dp):
-    ok = np.ones(len(trial), bool)
-    for r in regions:
-        ok &= r.distance(trial, dp) >= (0.5 - TOL) * dp
-    return ok
+def _solid_distance(regions):
+    def distance(x, reach):
+        return np.min([r.distance(x, reach) for r in regions], axis=0, initial=np.inf)
+    return distance
+
+
+def _stuck(trial, solids: _Nearness, dp):
+    """Mask of the trial positions closer than dp/2 to a solid (they are not taken)."""
+    near = np.zeros(len(trial), bool)
+    near[solids.within(trial, (0.5 - TOL) * dp)] = True
+    return near
 
 
 def pack(case: Case, fluid: np.ndarray, surface: np.ndarray, bpos: np.ndarray,
@@ -167,9 +207,11 @@ def pack(case: Case, fluid: np.ndarray, surface: np.ndarray, bpos: np.ndarray,
     gain = STEP * dp / g          # a residual of |g| moves a particle by STEP dp
     velocity = np.zeros_like(x)
     best, since = np.inf, 0
+    walls = _Nearness(lambda p, reach: surface_distance(near, p, reach), x, 2 * dp)
+    solids = _Nearness(_solid_distance(regions), x, 2 * dp)
     for _ in range(ITERATIONS):
         pairs.update(x)
-        contacts = _contacts(x, near, dp)
+        contacts = _contacts(x, near, walls, dp)
         acc, ksum = _residual(case, x, surf, pairs)
         acc[ksum < HELD_SUM] = 0.0
         _hold_in_contact(acc, contacts)
@@ -187,7 +229,7 @@ def pack(case: Case, fluid: np.ndarray, surface: np.ndarray, bpos: np.ndarray,
         velocity[big] *= (STEP * dp / size[big])[:, None]
         _hold_in_contact(velocity, contacts)
         trial = x + velocity
-        stuck = ~_clear(trial, regions, dp)
+        stuck = _stuck(trial, solids, dp)
         velocity[stuck] = 0.0
         trial[stuck] = x[stuck]
         x = trial
