@@ -12,7 +12,7 @@ from engine.geometry.density import BOUNDARY, FLUID, initial_density
 from engine.geometry.facets import Facets, wetted_facets
 from engine.geometry.fluid import fluid_fill
 from engine.geometry.layers import boundary_points
-from engine.geometry.meshes import shape_mesh
+from engine.geometry.meshes import mesh_warnings, shape_mesh
 from engine.geometry.normals import interface_points, mdbc_normals
 from engine.geometry.regions import TOL, shape_polygon_2d, solid_regions
 from engine.geometry.thickness import wall_thickness_errors
@@ -73,9 +73,11 @@ def _check_estimate(case, max_particles):
         return
     est = _estimate(case)
     if est > 1.5 * max_particles:
+        # a mesh in the wrong units is the usual cause of an absurd count: say so here
+        hints = "".join(f"; {w}" for w in mesh_warnings(case) if "units" in w)
         raise CaseError([{"field": "resolution.dp",
                           "message": f"would make about {est:,} particles, more than the maximum "
-                                     f"of {max_particles:,}; increase dp"}])
+                                     f"of {max_particles:,}; increase dp{hints}"}])
 
 
 def _solids(case: Case):

@@ -139,17 +139,28 @@ def test_an_inside_out_mesh_is_turned_and_warned_about(tmp_path, capsys):
     assert code == 0 and "inside out" in out and "geometry.solids[1]" in out
 
 
-def test_a_mesh_in_millimetres_declared_as_metres_is_warned_about(tmp_path, capsys):
+def test_a_mesh_in_millimetres_declared_as_metres_is_named_in_the_refusal(tmp_path, capsys):
     box = _placed_box()
-    box.apply_scale(1000.0)                          # 400 m across in a 2 m tank
-    solid = _mesh(box)
-    case = _case([{"type": "box", "min": [0.1, 0.1, 0.1], "max": [0.5, 0.5, 0.5]}], [TANK])
+    box.apply_scale(1000.0)                          # 400 m across beside a 2 m tank
+    case = _case([{"type": "box", "min": [0.1, 0.1, 0.1], "max": [0.5, 0.5, 0.5]}],
+                 [TANK, _mesh(box)])
     case["domain"] = {"min": [-1] * 3, "max": [1500] * 3}
-    case["geometry"]["solids"].append(solid)
-    case["resolution"]["dp"] = 0.1
-    from engine.geometry.meshes import mesh_warnings
-    warnings = mesh_warnings(case_from_dict(case))
-    assert any("are its units ('m') right?" in w and "geometry.solids[1]" in w for w in warnings)
+    path = tmp_path / "case.yaml"
+    path.write_text(yaml.safe_dump(case))
+    assert main(["check", str(path)]) == 2
+    out = capsys.readouterr().err
+    assert "resolution.dp: would make about" in out
+    assert "geometry.solids[1] (mesh 'part'): it is 400 m across, against 2 m" in out
+    assert "are its units ('m') right?" in out
+
+
+def test_a_mesh_outside_the_domain_is_refused(tmp_path, capsys):
+    case = _case([{"type": "box", "min": [0.1, 0.1, 0.1], "max": [0.5, 0.5, 0.5]}],
+                 [TANK, _mesh(_placed_box(at=(2.6, 1.2, 0.2)))])      # x up to 2.8 > 2.5
+    path = tmp_path / "case.yaml"
+    path.write_text(yaml.safe_dump(case))
+    assert main(["check", str(path)]) == 2
+    assert "geometry.solids[1]: lies (partly) outside the domain" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("payload, message", [
