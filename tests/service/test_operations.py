@@ -48,7 +48,7 @@ def test_a_finished_job_keeps_one_copy_of_its_frames(embedded_service):
 
 
 def test_an_over_large_body_gets_a_413_the_client_reads(embedded_service):
-    body = b'{"preset": "' + b"x" * 3_000_000 + b'"}'     # 3 MB, the limit is 1 MB
+    body = b'{"preset": "' + b"x" * 33_000_000 + b'"}'    # 33 MB, the limit is 32 MB
     with svc_client(embedded_service) as c:
         r = c.post("/jobs", content=body, headers={"Content-Type": "application/json"})
     assert r.status_code == 413 and "SPH_MAX_BODY_BYTES" in r.json()["detail"]
