@@ -40,6 +40,11 @@ def _check_box(errors, loc, shape, dim):
 
 
 def _check_polygon(errors, loc, shape, dim):
+    if shape.file is not None or shape.units is not None:
+        errors.append(_err(loc + ("file",), "was not read: load the case with load_case or "
+                                            "case_from_dict, which read polyline files (units "
+                                            "go with a file only)"))
+        return False
     if dim != 2:
         errors.append(_err(loc + ("type",), "polygons are 2D only; use boxes in 3D", "polygon"))
         return False

@@ -28,6 +28,13 @@ class PolygonShape(StrictModel):
     type: Literal["polygon"] = "polygon"
     name: str = Field("", description="Label used in messages and outputs.")
     vertices: list[Vector] = Field(min_length=3, description="Vertices (x, z) [m].")
+    file: str | None = Field(None, description="CLI only: a closed polyline file instead of "
+                                               "vertices, one vertex per line (x and z, comma "
+                                               "or space separated; a header line and # "
+                                               "comments are skipped), in `units`. Loading "
+                                               "replaces it by vertices in metres.")
+    units: Literal["m", "mm", "cm", "in"] | None = Field(None, description="Length unit of the "
+                                                          "polyline file; required with file.")
     motion: Motion | None = MOTION
 
 

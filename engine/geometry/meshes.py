@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from engine.case.base import CaseError
+from engine.case.mesh_files import UNITS
 
 MAX_TRIANGLES = 2_000_000       # a 100 MB binary STL: beyond any case this service runs
-UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254}
 
 
 @dataclass

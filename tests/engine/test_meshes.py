@@ -217,3 +217,41 @@ def test_a_mesh_thinner_than_the_wall_layers_is_refused_naming_it(tmp_path, caps
     plate = _placed_box(extents=(0.1, 1.0, 0.6), at=(1.2, 1.0, 0.3))   # 1 dp thick
     code, out = _refusal(tmp_path, _mesh(plate), capsys)
     assert code == 2 and "mesh 'part' holds only" in out
+
+
+def _dam_2d(solid: dict) -> dict:
+    return {"name": "ramp", "dimension": 2, "resolution": {"dp": 0.02},
+            "geometry": {"fluid": [{"type": "box", "min": [0, 0], "max": [0.4, 0.3]}],
+                         "solids": [{"type": "tank", "min": [0, 0], "max": [1.2, 0.6]}, solid]},
+            "time": {"end": 0.1, "output_interval": 0.1, "probe_interval": 0.1}}
+
+
+RAMP_M = [[0.7, 0.0], [1.2, 0.0], [1.2, 0.25]]
+
+
+def test_a_2d_polyline_file_in_mm_gives_the_polygon_it_describes(tmp_path):
+    (tmp_path / "ramp.csv").write_text("x_mm, z_mm\n700, 0\n1200 0   # toe\n1200,250\n700,0\n")
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(_dam_2d(
+        {"type": "polygon", "file": "ramp.csv", "units": "mm"})))
+    shape = load_case(tmp_path / "case.yaml").geometry.solids[1]
+    np.testing.assert_allclose(shape.vertices, RAMP_M, rtol=0, atol=1e-12)
+    assert shape.file is None and shape.units is None and shape.name == "ramp"
+    inline = build_particles(case_from_dict(_dam_2d({"type": "polygon", "name": "ramp",
+                                                     "vertices": RAMP_M})))
+    from_file = build_particles(load_case(tmp_path / "case.yaml"))
+    np.testing.assert_allclose(from_file.position, inline.position, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("text, units, message", [
+    ("0 0\n1 0\n1 1\n", None, "units: is required with a polyline file"),
+    ("0 0\n1 0\n", "m", "holds 2 vertices; a polygon needs at least 3"),
+    ("0 0\n1 0 5\n1 1\n", "m", "line 2 holds 3 numbers"),
+    ("0 0\n1 zero\n1 1\n", "m", "line 2 is not two numbers"),
+])
+def test_bad_polyline_files_are_refused_naming_the_field(tmp_path, text, units, message):
+    (tmp_path / "ramp.txt").write_text(text)
+    solid = {"type": "polygon", "file": "ramp.txt", **({"units": units} if units else {})}
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(_dam_2d(solid)))
+    with pytest.raises(CaseError, match=r"geometry.solids\[1\]") as err:
+        load_case(tmp_path / "case.yaml")
+    assert message in str(err.value)

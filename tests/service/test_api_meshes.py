@@ -99,3 +99,11 @@ def test_a_mesh_larger_than_the_body_limit_is_a_413_and_the_service_stays_up(api
     assert r.status_code == 413
     assert api.post("/api/v1/cases/check", json={"case": mesh_case()},
                     headers=api.alice).status_code == 200
+
+
+def test_a_2d_polygon_naming_a_polyline_file_is_refused_over_the_api(api):
+    body = {"preset": "dam_break_2d", "overrides": {"geometry": {"solids": [
+        {"type": "polygon", "file": "/etc/hosts", "units": "m"}]}}}
+    r = api.post("/api/v1/cases/check", json=body, headers=api.alice)
+    assert r.status_code == 200 and not r.json()["valid"], r.text
+    assert "only in a case file loaded from disk" in r.text
