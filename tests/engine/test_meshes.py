@@ -255,3 +255,22 @@ def test_bad_polyline_files_are_refused_naming_the_field(tmp_path, text, units, 
     with pytest.raises(CaseError, match=r"geometry.solids\[1\]") as err:
         load_case(tmp_path / "case.yaml")
     assert message in str(err.value)
+
+
+def test_a_moving_mesh_solid_moves_as_the_same_moving_box(tmp_path):
+    # the mesh box gives the box's particles; its motion must then give the same run, bit for bit
+    from engine.run import Simulation
+    data = preset_dict("spheric_test2_dam_break_3d")
+    data["resolution"]["dp"], data["probes"] = 0.06, []
+    motion = {"type": "translation", "direction": [0, 1, 0],
+              "sinusoid": {"amplitude": 0.02, "period": 0.5}}
+    data["geometry"]["solids"][1]["motion"] = motion
+    mesh = copy.deepcopy(data)
+    mesh["geometry"]["solids"][1] = {"type": "mesh", "units": "mm", "motion": motion,
+                                     "file": "refdata:meshes/spheric2_obstacle_mm.stl"}
+    states = []
+    for k, case in enumerate((data, mesh)):
+        sim = Simulation(case_from_dict(case), tmp_path / str(k))
+        sim.run(max_steps=10)
+        states.append(sim.backend.host_arrays())
+    assert all(np.array_equal(states[0][k], states[1][k]) for k in states[0])
