@@ -95,7 +95,25 @@ def bed_elevation(facets, xy, default: float) -> float:
                 best = max(best, z)
         elif np.all(xy >= a[:2]) and np.all(xy <= b[:2]):
             best = max(best, a[2])
+    for _, mesh in facets.meshes:
+        best = max(best, mesh_bed_elevation(mesh, xy))
     return best if math.isfinite(best) else default
+
+
+def mesh_bed_elevation(mesh, xy) -> float:
+    """Highest upward-facing triangle of a mesh crossed by the vertical line at ``xy``."""
+    up = mesh.normals[:, 2] > 1e-9
+    v = mesh.vertices[mesh.faces[up]]
+    a, b, c = v[:, 0], v[:, 1], v[:, 2]
+    # barycentric coordinates of xy in each triangle's horizontal projection
+    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    u = ((xy[0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (xy[1] - a[:, 1])) / det
+    w = ((b[:, 0] - a[:, 0]) * (xy[1] - a[:, 1]) - (xy[0] - a[:, 0]) * (b[:, 1] - a[:, 1])) / det
+    hit = (u >= -1e-12) & (w >= -1e-12) & (u + w <= 1 + 1e-12)
+    if not hit.any():
+        return -math.inf
+    z = a[:, 2] + u * (b[:, 2] - a[:, 2]) + w * (c[:, 2] - a[:, 2])
+    return float(z[hit].max())
 
 
 def surface_from_profile(zs: np.ndarray, s: np.ndarray, threshold: float) -> float:

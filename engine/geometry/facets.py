@@ -14,7 +14,7 @@ import shapely
 from shapely.geometry import LineString, box as shapely_box
 
 from engine.case import TANK_FACES, Case, MeshShape, PolygonShape, TankShape
-from engine.geometry.meshes import shape_mesh
+from engine.geometry.meshes import mesh_rectangles, shape_mesh
 from engine.geometry.regions import (TOL, Region, covered, shape_polygon_2d, solid_regions,
                                      tank_slabs)
 
@@ -106,31 +106,6 @@ def _candidate_facets(case: Case):
     return out
 
 
-def mesh_rectangles(mesh):
-    """The mesh's planes whose triangles tile one axis-aligned rectangle, as ``(lo, hi,
-    normal)`` rows, and the mask of the triangles that are not in one."""
-    rest = np.ones(len(mesh.faces), bool)
-    rows = []
-    axis = np.argmax(np.abs(mesh.normals), axis=1)
-    aligned = np.abs(mesh.normals[np.arange(len(axis)), axis]) > 1 - 1e-12
-    v = mesh.vertices[mesh.faces]
-    area = mesh.area
-    keys = {}
-    for f in np.nonzero(aligned)[0]:
-        ax = int(axis[f])
-        keys.setdefault((ax, mesh.normals[f, ax] > 0, round(float(v[f, 0, ax]), 9)), []).append(f)
-    for (ax, up, _), faces in keys.items():
-        pts = v[faces].reshape(-1, 3)
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        span = np.delete(hi - lo, ax)
-        if abs(area[faces].sum() - span.prod()) <= 1e-9 * span.prod():
-            n = np.zeros(3)
-            n[ax] = 1.0 if up else -1.0
-            rows.append((lo, hi, n))
-            rest[faces] = False
-    return rows, rest
-
-
 def _wetted_triangles(case: Case, regions, eps: float) -> list:
     """``(solid, SolidMesh)`` of the wetted triangles of each mesh solid that are not rows: a
     triangle is wetted unless another solid covers the point just off its centroid."""
@@ -163,16 +138,18 @@ def _split_points_2d(a, b, regions):
     return sorted(ts)
 
 
-def _split_cells_3d(a, b, axis, regions):
-    """Sub-rectangles of an axis-aligned face split along the extents of other regions."""
+def _split_cells_3d(a, b, axis, regions, dp):
+    """Sub-rectangles of an axis-aligned face split along the extents of other regions, and
+    every dp across the footprint of a mesh with other than rectangular faces that touches it
+    (a cylinder standing on a floor covers a disc of it, not its bounding square)."""
     axes = [d for d in range(3) if d != axis]
     breaks = []
     for d in axes:
         cuts = {a[d], b[d]}
         for r in regions:
-            for c in (r.lo[d], r.hi[d]):
-                if a[d] < c < b[d]:
-                    cuts.add(c)
+            touches = r.curved and r.lo[axis] - dp <= a[axis] <= r.hi[axis] + dp
+            steps = np.arange(r.lo[d], r.hi[d] + dp, dp) if touches else (r.lo[d], r.hi[d])
+            cuts.update(float(c) for c in steps if a[d] < c < b[d])
         breaks.append(sorted(cuts))
     cells = []
     for u0, u1 in zip(breaks[0][:-1], breaks[0][1:]):
@@ -197,7 +174,7 @@ def wetted_facets(case: Case, regions: list[Region] | None = None) -> Facets:
             subs = [(a + t0 * (b - a), a + t1 * (b - a)) for t0, t1 in zip(ts[:-1], ts[1:])
                     if (t1 - t0) * np.linalg.norm(b - a) > eps]
         else:
-            subs = _split_cells_3d(a, b, int(np.argmax(np.abs(n))), regions)
+            subs = _split_cells_3d(a, b, int(np.argmax(np.abs(n))), regions, dp)
         for sa, sb in subs:
             probe = (0.5 * (sa + sb) + eps * n)[None]
             if not covered(regions, probe, 0.0)[0]:

@@ -240,6 +240,31 @@ def shape_mesh(shape, field_name: str = "geometry") -> SolidMesh:
     return out
 
 
+def mesh_rectangles(mesh):
+    """The mesh's planes whose triangles tile one axis-aligned rectangle, as ``(lo, hi,
+    normal)`` rows, and the mask of the triangles that are not in one."""
+    rest = np.ones(len(mesh.faces), bool)
+    rows = []
+    axis = np.argmax(np.abs(mesh.normals), axis=1)
+    aligned = np.abs(mesh.normals[np.arange(len(axis)), axis]) > 1 - 1e-12
+    v = mesh.vertices[mesh.faces]
+    area = mesh.area
+    keys = {}
+    for f in np.nonzero(aligned)[0]:
+        ax = int(axis[f])
+        keys.setdefault((ax, mesh.normals[f, ax] > 0, round(float(v[f, 0, ax]), 9)), []).append(f)
+    for (ax, up, _), faces in keys.items():
+        pts = v[faces].reshape(-1, 3)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        span = np.delete(hi - lo, ax)
+        if abs(area[faces].sum() - span.prod()) <= 1e-9 * span.prod():
+            n = np.zeros(3)
+            n[ax] = 1.0 if up else -1.0
+            rows.append((lo, hi, n))
+            rest[faces] = False
+    return rows, rest
+
+
 UNIT_RATIO = 100.0   # a mesh this many times larger or smaller than the water is suspect
 
 

@@ -274,3 +274,33 @@ def test_a_moving_mesh_solid_moves_as_the_same_moving_box(tmp_path):
         sim.run(max_steps=10)
         states.append(sim.backend.host_arrays())
     assert all(np.array_equal(states[0][k], states[1][k]) for k in states[0])
+
+
+def test_a_water_height_gauge_over_a_mesh_starts_on_the_mesh_top():
+    # the cylinder's cap is a fan of triangles (not a rectangle): a dry gauge over it reads the
+    # cap's height, not the tank floor's
+    from engine.probes import bed_elevation
+    cyl = trimesh.creation.cylinder(radius=0.4, height=1.5, sections=32)
+    cyl.apply_translation((1.0, 1.0, 0.75))
+    case = case_from_dict(_case([{"type": "box", "min": [0, 0, 0], "max": [0.4, 2, 1]}],
+                                [TANK, _mesh(cyl)], dp=0.1))
+    facets = build_particles(case).facets
+    assert bed_elevation(facets, [1.1, 0.95], -9.0) == pytest.approx(1.5, abs=1e-12)
+    assert bed_elevation(facets, [0.2, 0.2], -9.0) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_floor_around_a_mesh_standing_on_it_stays_a_wetted_surface():
+    # the floor outside the cylinder's footprint faces water: its wall particles' interface
+    # points lie straight above them on the floor, also in the corners of the bounding square
+    cyl = trimesh.creation.cylinder(radius=0.3, height=1.0, sections=64)
+    cyl.apply_translation((1.0, 1.0, 0.5))
+    case = case_from_dict(_case([{"type": "box", "min": [0, 0, 0], "max": [0.4, 2, 1]}],
+                                [TANK, _mesh(cyl)], dp=0.05))
+    p = build_particles(case, with_normals=True)
+    nb = p.n_boundary
+    pos, iface = p.position[:nb], p.position[:nb] + p.normal
+    r = np.hypot(pos[:, 0] - 1.0, pos[:, 1] - 1.0)
+    floor = (p.solid[:nb] == 0) & (pos[:, 2] < 0) & (r > 0.3 + case.dp) & (r < 0.3 * 2 ** 0.5)
+    assert floor.sum() > 50                      # the corners of the bounding square
+    np.testing.assert_allclose(iface[floor, 2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(iface[floor, :2], pos[floor, :2], atol=1e-9)
