@@ -38,7 +38,9 @@ def _run(cmd, env, timeout):
 # Opt-in: the simulator's speed in this rehearsal varied from 2 s to over 4 minutes for the same
 # two tiny steps on this 2-core machine (not yet understood), too erratic for CI's time limit.
 @pytest.mark.skipif(os.environ.get("SPH_GPU_IMAGE_TEST") != "1",
-                    reason="the GPU-image rehearsal runs with SPH_GPU_IMAGE_TEST=1")
+                    reason="opt-in (SPH_GPU_IMAGE_TEST=1): in Numba's CUDA simulator this "
+                           "rehearsal took from 2 s to over 4 minutes for the same two tiny "
+                           "steps, too erratic for CI's time limit")
 def test_the_gpu_check_runs_on_the_gpu_images_packages_plus_the_wheels(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     venv, wheels, out = tmp_path / "venv", tmp_path / "whl", tmp_path / "out"
