@@ -14,7 +14,7 @@ import shapely
 from shapely.geometry import LineString, box as shapely_box
 
 from engine.case import TANK_FACES, Case, MeshShape, PolygonShape, TankShape
-from engine.geometry.meshes import mesh_rectangles, shape_mesh
+from engine.geometry.meshes import shape_mesh
 from engine.geometry.regions import (TOL, Region, covered, shape_polygon_2d, solid_regions,
                                      tank_slabs)
 
@@ -99,7 +99,7 @@ def _candidate_facets(case: Case):
                     if face in shape.open:
                         out.append((*box_face(slab.lo, slab.hi, j // 2, j % 2 == 1), k))
         elif isinstance(shape, MeshShape):
-            out.extend((a, b, n, k) for a, b, n in mesh_rectangles(shape_mesh(shape))[0])
+            out.extend((a, b, n, k) for a, b, n in shape_mesh(shape).rectangles[0])
         else:
             for j in range(2 * dim):
                 out.append((*box_face(shape.min, shape.max, j // 2, j % 2 == 1), k))
@@ -114,9 +114,8 @@ def _wetted_triangles(case: Case, regions, eps: float) -> list:
         if not isinstance(shape, MeshShape):
             continue
         mesh = shape_mesh(shape)
-        rest = mesh_rectangles(mesh)[1]
         probe = mesh.vertices[mesh.faces].mean(axis=1) + eps * mesh.normals
-        rest &= ~covered([r for r in regions if r.solid != k], probe, 0.0)
+        rest = mesh.rectangles[1] & ~covered([r for r in regions if r.solid != k], probe, 0.0)
         if rest.any():
             out.append((k, mesh.subset(rest)))
     return out

@@ -19,6 +19,7 @@ import hashlib
 import io
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -50,6 +51,11 @@ class SolidMesh:
         """Area of every triangle."""
         v = self.vertices[self.faces]
         return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+
+    @cached_property
+    def rectangles(self):
+        """:func:`mesh_rectangles` of this mesh, found once (three builders ask for it)."""
+        return mesh_rectangles(self)
 
     @property
     def volume(self) -> float:

@@ -122,12 +122,12 @@ def solid_regions(case: Case) -> list[Region]:
 
 def mesh_region(shape: MeshShape, index: int, wall: float) -> Region:
     """The region of a mesh solid: a shell's walls are ``thickness`` (default ``wall``) deep."""
-    from engine.geometry.meshes import mesh_rectangles, shape_mesh
+    from engine.geometry.meshes import shape_mesh
     mesh = shape_mesh(shape)
     lo, hi = mesh.bounds
     t = 0.0 if shape.body == "closed" else (shape.thickness or wall)
     return Region(index, lo=lo - t, hi=hi + t, mesh=mesh, thickness=t,
-                  curved=bool(mesh_rectangles(mesh)[1].any()))
+                  curved=bool(mesh.rectangles[1].any()))
 
 
 def covered(regions, pts, tol) -> np.ndarray:
