@@ -169,6 +169,7 @@ class Simulation:
     # Output ---------------------------------------------------------------------------------
     def _frame_arrays(self) -> dict[str, np.ndarray] | None:
         b = self.backend
+        b.wall_from_fluid()
         host = b.host_arrays()
         press = b.pressures_now()[:len(host["id"])]
         kind = np.full(len(host["id"]), FLUID, np.uint8)

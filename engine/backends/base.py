@@ -21,7 +21,7 @@ from engine.timestep import variable_dt
 
 # Arrays with a value per boundary particle in its row: permuted by every boundary sort.
 BOUNDARY_ARRAYS = ("pos", "vel", "rho", "ids", "keys", "normal", "rho_wall", "wall_sum",
-                   "ref_pos", "ref_normal", "bsolid")
+                   "wall_read", "ref_pos", "ref_normal", "bsolid")
 
 
 @dataclass
@@ -73,7 +73,7 @@ class Backend:
             self.sort_boundary()
         self.sort_fluid()
         if self.features.boundary == "mdbc":
-            self.boundary_correction()
+            self.boundary_correction(everywhere=False)
         stats = self.compute_forces()
         dt = min(self._dt(stats), dt_limit)
         if not (dt >= dt_floor) or not math.isfinite(dt):
@@ -101,10 +101,12 @@ class Backend:
             [carried(self.poses[s], r0) for s, r0 in zip(self.sensor_solid, self.sensor_ref.T)]).T)
 
     def wall_from_fluid(self):
-        """mDBC: wall densities from the fluid now (the step does this first; done at set-up
-        too, so that the first frame and the first wall-pressure samples read wet walls)."""
+        """mDBC: every wall particle's density from the fluid now. A step gives it only to the
+        particles its forces and sensors read (the rest keep an older value, which nothing
+        reads); set-up and every frame call this, so that what is written is the whole wall
+        at one time."""
         if self.features.boundary == "mdbc":
-            self.boundary_correction()
+            self.boundary_correction(everywhere=True)
 
     def initial_host_state(self) -> dict:
         """The initial particle arrays on the host, boundary particles sorted by cell (for fixed
@@ -120,9 +122,11 @@ class Backend:
              "wall_sum": None}
         if self.features.boundary == "mdbc" or self.features.near_wall or self.features.moving:
             a["normal"] = np.ascontiguousarray(p.normal.T)
+        a["wall_read"] = None
         if self.features.boundary == "mdbc":
             a["rho_wall"] = a["rho"][:nb].copy()
             a["wall_sum"] = np.zeros(nb, ft)
+            a["wall_read"] = np.zeros(nb, np.int8)
         a["ref_pos"] = a["ref_normal"] = a["bsolid"] = None
         if self.features.moving:
             a["ref_pos"] = a["pos"][:, :nb].copy()
@@ -154,6 +158,13 @@ class Backend:
         return {"ids": np.asarray(ids, np.int64) if len(ids) else np.zeros(1, np.int64),
                 "weights": np.asarray(weights, np.float64) if len(ids) else np.zeros(1),
                 "start": np.asarray(start, np.int64), "points": np.ascontiguousarray(pts)}
+
+    def wall_read_flags(self, ids, brow) -> np.ndarray:
+        """mDBC: 1 in the rows (``brow``, host) of the boundary particles that the sensors read
+        (``ids``): a step gives them their density whether or not fluid is near."""
+        flags = np.zeros(self.nb, np.int8)
+        flags[brow[np.asarray(ids, np.int64)]] = 1
+        return flags
 
     def fluid_energy(self, guards) -> float:
         """Kinetic + gravitational + elastic energy of the active fluid (the energy guard)."""

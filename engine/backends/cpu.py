@@ -102,10 +102,11 @@ class CpuBackend(Backend):
                                   prm, self.drho)
         return k.dt_stats(self.acc, self.vel, self.vrate, nb, nfa)
 
-    def boundary_correction(self):
+    def boundary_correction(self, everywhere: bool):
         g = self.grid
         self.kernels.mdbc_ghost_density(self.pos, self.rho, self.rho_wall, self.wall_sum, self.nb,
-                                        self.normal, self.fstart, g.nx, g.ny, g.nz, self.params)
+                                        self.normal, self.keys, self.fstart, g.nx, g.ny, g.nz,
+                                        self.params, self.wall_read, everywhere)
 
     def predict(self, dt):
         self.kernels.predictor(self.pos, self.vel, self.rho, self.acc, self.drho, self.nb,
@@ -171,6 +172,8 @@ class CpuBackend(Backend):
         reads are ``ids[start[s]:start[s + 1]]``; with DBC, it reads the fluid at ``points[s]``
         (on solid ``solids[s]``, whose motion carries it)."""
         self.sensors = self.sensor_tables(ids, weights, start, points, solids)
+        if self.wall_read is not None:
+            self.wall_read[...] = self.wall_read_flags(ids, self.brow)
         n = len(start) - 1
         self.sensor_out = np.zeros((n, 2))
         self.sensor_acc = np.zeros((n, 3))

@@ -76,6 +76,7 @@ class CudaBackend(Backend):
         self.tmp_vel = zeros((dim, size), ft)
         self.tmp_rho = zeros(size, ft)
         self.tmp_int = zeros(size, np.int64)
+        self.tmp_flag = zeros(size, np.int8)
         self.bstatus = cuda.to_device(np.zeros(max(self.nb, 1), np.int8))
         self.counter = cuda.to_device(np.zeros(2, np.int64))
         self.deepest = cuda.to_device(np.full(1, -np.inf))
@@ -110,7 +111,8 @@ class CudaBackend(Backend):
         """The scratch array of ``arr``'s kind (rank and type)."""
         if arr.ndim == 2:
             return self.tmp_pos if arr.dtype == np.float64 else self.tmp_vel
-        return self.tmp_int if arr.dtype == np.int64 else self.tmp_rho
+        return {np.dtype(np.int64): self.tmp_int, np.dtype(np.int8): self.tmp_flag}.get(
+            arr.dtype, self.tmp_rho)
 
     def sort_fluid(self):
         nb, nfa = self.nb, self.nfa
@@ -152,11 +154,11 @@ class CudaBackend(Backend):
         a2, v2, rate = (float(x) for x in self.stats.copy_to_host())
         return np.sqrt(a2), np.sqrt(v2), rate
 
-    def boundary_correction(self):
+    def boundary_correction(self, everywhere: bool):
         gk, g = self.gk, self.grid
         self.kernels.mdbc_ghost_density[gk.blocks(self.nb), gk.THREADS](
-            self.pos, self.rho, self.rho_wall, self.wall_sum, self.nb, self.normal, self.fstart,
-            g.nx, g.ny, g.nz, self.params)
+            self.pos, self.rho, self.rho_wall, self.wall_sum, self.nb, self.normal, self.keys,
+            self.fstart, g.nx, g.ny, g.nz, self.params, self.wall_read, everywhere)
 
     def _both(self):
         return self.gk.blocks(max(self.nfa, self.nb)), self.gk.THREADS
@@ -242,6 +244,8 @@ class CudaBackend(Backend):
         self.sensors = {k: cuda.to_device(v)
                         for k, v in self.sensor_tables(ids, weights, start, points,
                                                        solids).items()}
+        if self.wall_read is not None:
+            self.wall_read.copy_to_device(self.wall_read_flags(ids, self.brow.copy_to_host()))
         n = len(start) - 1
         self.sensor_out = cuda.to_device(np.zeros((n, 2)))
         self.sensor_acc = cuda.to_device(np.zeros((n, 3)))

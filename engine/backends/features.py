@@ -99,6 +99,7 @@ class Params(NamedTuple):
     cell: float              # cell size 2h
     inv_cell: float
     cond_max: float          # mDBC condition-number limit
+    wall_reach2: float       # mDBC: a wall particle with fluid nearer than this gets its density
     contact: float           # dp/2: distance from a wall's interface within which no-penetration acts
     inside_depth: float      # depth behind a wall's interface counted as inside a solid
     wall_floor: float        # least mDBC wall density (rho0, or 0 with wall tension)
@@ -131,8 +132,17 @@ def make_params(case: Case, grid: Grid) -> Params:
         diff_coef=2.0 * delta * h * c0, hydro_coef=rho0 / b, gx=gx, gy=gy, gz=gz,
         ox=grid.origin[0], oy=grid.origin[1], oz=grid.origin[2], cell=grid.cell,
         inv_cell=grid.inv_cell,
-        cond_max=case.physics.mdbc_condition_max, contact=0.5 * case.dp,
+        cond_max=case.physics.mdbc_condition_max, wall_reach2=wall_reach(case) ** 2,
+        contact=0.5 * case.dp,
         inside_depth=case.guards.inside_depth * case.dp,
         wall_floor=0.0 if case.physics.wall_tension else rho0,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],
         lo_x=lo[0], lo_y=lo[1], lo_z=lo[2], hi_x=hi[0], hi_y=hi[1], hi_z=hi[2])
+
+
+def wall_reach(case: Case) -> float:
+    """Distance within which a fluid particle makes an mDBC wall particle's density needed in a
+    step: the support 2h plus five times the most that the two can approach between the step's
+    two force evaluations. That is cfl h/10: dt <= cfl h/(10 |v|max) (``timestep``, where |v|max
+    counts the walls' speed) and each of the two moves half a step at most |v|max."""
+    return (2.0 + 0.5 * case.physics.cfl) * case.h

@@ -291,6 +291,23 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     dr += continuity_term(prm.mass, vdotr, fac)
         drho[b] = dr
 
+    def wall_in_use_at(b, pos, keys, fstart, nx, ny, prm):
+        """mDBC: whether some fluid particle is within ``prm.wall_reach2`` of boundary particle
+        ``b``, i.e. whether either force evaluation of this step can read its density. The
+        relation is symmetric in the cell table: a fluid particle reads ``b`` only from its own
+        neighbour cells, which are the cells searched here."""
+        xb, zb = pos[0, b], pos[DIM - 1, b]
+        yb = pos[1, b] if DIM == 3 else 0.0
+        cx, cy, cz, fx, fy, fz = key_cell(keys[b], xb, yb, zb, nx, ny, prm)
+        for dz in range(-1, 2):
+            for dy in range(DY0, DY1):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.wall_reach2)
+                for j in range(fstart[lo], fstart[hi]):
+                    if separation(xb, yb, zb, pos, j)[3] < prm.wall_reach2:
+                        return True
+        return False
+
     def mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny, nz,
                               prm):
         """mDBC: density of boundary particle ``b`` from the fluid around its ghost node
@@ -479,6 +496,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "pressure_at": build(pressure_at),
         "fluid_forces_at": build(fluid_forces_at, pair_device),
         "boundary_continuity_at": build(boundary_continuity_at, pair_device),
+        "wall_in_use_at": build(wall_in_use_at),
         "mdbc_ghost_density_at": build(mdbc_ghost_density_at, pair_device),
         "predict_fluid_at": build(predict_fluid_at),
         "predict_boundary_at": build(predict_boundary_at),

@@ -57,7 +57,7 @@ def test_linear_density_is_reproduced_exactly_at_ghost_nodes(dim, where):
     grad = rng.uniform(-30, 30, dim)
     sl = slice(b.nb, b.nb + b.nfa)
     b.rho[sl] = _linear(b.pos[:, sl].T, 1050.0, grad)
-    b.boundary_correction()
+    b.wall_from_fluid()
     exact = _linear(b.pos[:, :b.nb].T, 1050.0, grad)
     # First-order consistency: a linear field is recovered to round-off (1e-10 relative) at the
     # ghost and extrapolated exactly to the particle, whatever the jittered layout. (The
@@ -95,7 +95,7 @@ def test_few_neighbours_fall_back_to_shepard_and_none_leaves_the_wall_at_rest(di
     sl = slice(b.nb, b.nb + b.nfa)
     b.rho[sl] = [1010.0, 1004.0]
     b.rho[:b.nb] = [1001.0, 1234.5]
-    b.boundary_correction()
+    b.wall_from_fluid()
     # Two neighbours leave the 3x3 (4x4) system singular: the Shepard mean of the two is used,
     # bounded by the neighbours' densities; the dry one returns to rest (rho0), whatever it
     # had, and its wetness (the kernel sum at its ghost) is 0.
