@@ -27,7 +27,7 @@ FAST = {"contract", "arcp", "nsz", "afn"}
 # The per-particle bodies the loops call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
-point_sums_at = sensor_at = move_boundary_at = wall_in_use_at = None
+point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
 
 
 @functools.lru_cache(maxsize=None)
@@ -69,8 +69,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
         """mDBC densities of the boundary particles: of every one if ``everywhere``, else of
         those the step's forces can read and those a sensor reads (``wall_read``)."""
         for b in prange(nb):
-            if everywhere or wall_read[b] != 0 or wall_in_use_at(b, pos, keys, fstart, nx, ny,
-                                                                 prm):
+            if wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read, everywhere):
                 mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny,
                                       nz, prm)
 

@@ -111,8 +111,9 @@ class CudaBackend(Backend):
         """The scratch array of ``arr``'s kind (rank and type)."""
         if arr.ndim == 2:
             return self.tmp_pos if arr.dtype == np.float64 else self.tmp_vel
-        return {np.dtype(np.int64): self.tmp_int, np.dtype(np.int8): self.tmp_flag}.get(
-            arr.dtype, self.tmp_rho)
+        if arr.dtype == np.int64:
+            return self.tmp_int
+        return self.tmp_flag if arr.dtype == np.int8 else self.tmp_rho
 
     def sort_fluid(self):
         nb, nfa = self.nb, self.nfa

@@ -36,7 +36,7 @@ tait_internal_energy = _device(_tait_internal_energy)
 # The per-particle bodies the kernels call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
-point_sums_at = sensor_at = move_boundary_at = wall_in_use_at = None
+point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
 
 
 def blocks(n: int) -> int:
@@ -67,8 +67,8 @@ def cuda_kernels(feat: Features) -> KernelSet:
     def mdbc_ghost_density(pos, rho, rho_wall, wall_sum, nb, normal, keys, fstart, nx, ny, nz,
                            prm, wall_read, everywhere):
         b = cuda.grid(1)
-        if b < nb and (everywhere or wall_read[b] != 0
-                       or wall_in_use_at(b, pos, keys, fstart, nx, ny, prm)):
+        if b < nb and wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read,
+                                             everywhere):
             mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny, nz,
                                   prm)
 

@@ -291,11 +291,15 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     dr += continuity_term(prm.mass, vdotr, fac)
         drho[b] = dr
 
-    def wall_in_use_at(b, pos, keys, fstart, nx, ny, prm):
-        """mDBC: whether some fluid particle is within ``prm.wall_reach2`` of boundary particle
-        ``b``, i.e. whether either force evaluation of this step can read its density. The
-        relation is symmetric in the cell table: a fluid particle reads ``b`` only from its own
-        neighbour cells, which are the cells searched here."""
+    def wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read, everywhere):
+        """mDBC: whether boundary particle ``b`` gets its ghost density now: always when
+        ``everywhere`` (set-up, frames) or when a sensor reads it (``wall_read[b]``), else when
+        some fluid particle is within ``prm.wall_reach2`` of it, i.e. when either force
+        evaluation of this step can read its density. That relation is symmetric in the cell
+        table: a fluid particle reads ``b`` only from its own neighbour cells, which are the
+        cells searched here."""
+        if everywhere or wall_read[b] != 0:
+            return True
         xb, zb = pos[0, b], pos[DIM - 1, b]
         yb = pos[1, b] if DIM == 3 else 0.0
         cx, cy, cz, fx, fy, fz = key_cell(keys[b], xb, yb, zb, nx, ny, prm)
@@ -496,7 +500,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "pressure_at": build(pressure_at),
         "fluid_forces_at": build(fluid_forces_at, pair_device),
         "boundary_continuity_at": build(boundary_continuity_at, pair_device),
-        "wall_in_use_at": build(wall_in_use_at),
+        "wall_density_needed_at": build(wall_density_needed_at),
         "mdbc_ghost_density_at": build(mdbc_ghost_density_at, pair_device),
         "predict_fluid_at": build(predict_fluid_at),
         "predict_boundary_at": build(predict_boundary_at),

@@ -1,6 +1,6 @@
 """mDBC: a step gives the ghost-node density only to the wall particles that its forces can read
-(fluid within ``wall_reach`` of them, ``interactions.wall_in_use_at``) or that a sensor reads;
-the others keep an older value. Checked against the brute-force alternative, every wall
+(fluid within ``wall_reach`` of them) or that a sensor reads
+(``interactions.wall_density_needed_at``); the others keep an older value. Checked against the brute-force alternative, every wall
 particle every step: the fluid must not be able to tell the two apart, bit for bit."""
 
 from __future__ import annotations
