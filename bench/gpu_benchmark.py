@@ -145,9 +145,12 @@ def size_series(preset, h_over_dp, dps, steps, deadline):
         b = make(c, "cuda")
         n = b.nb + b.nfa
         used = gpu_bytes_used() - base
+        launches, reads = b.launches, b.reads
         wall, _ = time_steps(b, steps, warmup=2, repeats=1)
+        per = steps + 2          # the timed steps and the warm-up
         print(f"   dp = {dp}: {n:,} particles, {1e6 * wall / (steps * n):.4f} us/particle-step, "
-              f"{used / n:.0f} bytes/particle", flush=True)
+              f"{used / n:.0f} bytes/particle, {(b.launches - launches) / per:.1f} launches "
+              f"and {(b.reads - reads) / per:.1f} blocking reads per step", flush=True)
         del b
 
 

@@ -1,9 +1,10 @@
 """What every backend shares: sizes, grid, constants and the symplectic step sequence.
 
 A backend owns the particle arrays (host or device) and implements the primitive operations:
-``sort_fluid``, ``boundary_correction`` (mDBC), ``compute_forces`` (returns the largest
-acceleration, velocity and viscous rate for the time step), ``predict``, ``correct`` (returns how
-many particles it flagged) and the host views used for probes, frames and checkpoints.
+``sort_fluid``, ``boundary_correction`` (mDBC), ``compute_forces`` (keeps the step's largest
+acceleration, velocity and viscous rate for the time step; ``force_stats`` reads them),
+``predict``, ``correct`` (returns how many particles it flagged, how many are inside solids and
+the step's maxima) and the host views used for probes, frames and checkpoints.
 """
 
 from __future__ import annotations
@@ -67,23 +68,32 @@ class Backend:
                            visc_max)
 
     def step(self, dt_limit: float, dt_floor: float, t: float = 0.0) -> StepOutcome:
-        """One symplectic step from time ``t`` (predictor at n, corrector at n+1/2,
-        ``equations.md``); moving walls are at their poses for t, t + dt/2 and t + dt."""
+        """One symplectic step of length ``dt_limit`` from time ``t`` (predictor at n, corrector
+        at n+1/2, ``equations.md``); moving walls are at their poses for t, t + dt/2 and t + dt.
+
+        ``dt_limit`` is the previous step's ``dt_next``: the variable-dt rule over both of its
+        force evaluations, as DualSPHysics' symplectic scheme takes it, so that nothing has to
+        come back from the device between the stages (one read per step, after the corrector).
+        The first step (``dt_limit`` infinite) evaluates the rule on its own first forces."""
         if self.motions is not None:
             self.sort_boundary()
         self.sort_fluid()
         if self.features.boundary == "mdbc":
             self.boundary_correction(everywhere=False)
-        stats = self.compute_forces()
-        dt = min(self._dt(stats), dt_limit)
+        self.compute_forces()
+        if not math.isfinite(dt_limit):
+            dt_limit = self._dt(self.force_stats())
+        dt = dt_limit
         if not (dt >= dt_floor) or not math.isfinite(dt):
-            return StepOutcome(dt, dt_limit, 0, True, stats[0], stats[1])
+            acc_max, vel_max, _ = self.force_stats()
+            return StepOutcome(dt, dt, 0, True, acc_max, vel_max)
         self.predict(dt)
         self.place_walls(t + 0.5 * dt)
-        dt_next = self._dt(self.compute_forces())
-        flagged, inside, depth_max = self.correct(dt)
+        self.compute_forces()
+        flagged, inside, depth_max, stats = self.correct(dt)
         self.place_walls(t + dt)
-        return StepOutcome(dt, dt_next, flagged, False, stats[0], stats[1], inside, depth_max)
+        return StepOutcome(dt, self._dt(stats), flagged, False, stats[0], stats[1], inside,
+                           depth_max)
 
     def place_walls(self, t: float):
         """Moving solids' particles at their poses for time ``t`` (nothing if none moves), and

@@ -12,8 +12,12 @@ from engine.backends.base import BOUNDARY_ARRAYS, Backend
 from engine.neighbours import compute_keys, counting_sort, permute, permute_rows
 
 
+NO_STATS = (0.0, 0.0, 0.0)
+
+
 class CpuBackend(Backend):
     name = "cpu"
+    stats = NO_STATS     # the step's maxima so far (compute_forces), reset by correct
 
     def __init__(self, case, particles, features, threads: int | None = None):
         if threads:
@@ -100,7 +104,11 @@ class CpuBackend(Backend):
         if self.features.boundary == "dbc":
             k.boundary_continuity(self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny,
                                   prm, self.drho)
-        return k.dt_stats(self.acc, self.vel, self.vrate, nb, nfa)
+        now = k.dt_stats(self.acc, self.vel, self.vrate, nb, nfa)
+        self.stats = tuple(max(a, b) for a, b in zip(self.stats, now))
+
+    def force_stats(self):
+        return self.stats
 
     def boundary_correction(self, everywhere: bool):
         g = self.grid
@@ -117,7 +125,8 @@ class CpuBackend(Backend):
             self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, dt,
             self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.near,
             self.normal)
-        return int(flagged), int(inside), float(deepest)
+        stats, self.stats = self.stats, NO_STATS
+        return int(flagged), int(inside), float(deepest), stats
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
@@ -219,6 +228,7 @@ class CpuBackend(Backend):
         return out
 
     def import_arrays(self, arrays):
+        """A checkpoint's arrays; the next step sorts them (with the active count the caller
+        restores: excluded particles stay past it)."""
         for name, value in arrays.items():
             getattr(self, name)[...] = value
-        self.sort_fluid()

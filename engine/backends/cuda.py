@@ -2,7 +2,9 @@
 
 The boundary particles are sorted by cell on the host (``Backend.initial_host_state``, shared
 with the CPU) before they are uploaded, and again on the device each step where a solid moves;
-the fluid is sorted on the device every step. Host copies are made only for output: frames,
+the fluid is sorted on the device every step. A step reads one small tally back (the time-step
+maxima and the corrector's counts, ``cuda_kernels``); ``launches`` and ``reads`` count the kernel
+launches and blocking device-to-host reads. Host copies are made only for output: frames,
 checkpoints and the rare step that flags particles; probes and the energy guard run
 on the device and return only their sums.
 
@@ -34,8 +36,13 @@ def device_name() -> str:
     return f"{name} (compute capability {dev.compute_capability[0]}.{dev.compute_capability[1]})"
 
 
+# The particle arrays the fluid sort permutes into spare buffers (then swapped with them).
+SORTED = ("pos", "vel", "rho", "ids", "keys")
+
+
 class CudaBackend(Backend):
     name = "cuda"
+    launches = reads = 0      # kernel launches and blocking device-to-host reads so far
 
     def __init__(self, case, particles, features):
         if not cuda_available():
@@ -69,43 +76,61 @@ class CudaBackend(Backend):
         self.status = cuda.to_device(np.zeros(nf, np.int8))
         ncells = self.grid.ncells
         self.fstart = cuda.to_device(np.zeros(ncells + 2, np.int64))
+        self.counts = cuda.to_device(np.zeros(ncells + 2, np.int64))
+        self.counts_stale = True      # no corrector has counted the fluid's cells yet
         self.fill = zeros(ncells + 2, np.int64)
-        size = max(nf, self.nb if self.motions is not None else 0, 1)
-        self.order = zeros(size, np.int64)
-        self.tmp_pos = zeros((dim, size), np.float64)
-        self.tmp_vel = zeros((dim, size), ft)
-        self.tmp_rho = zeros(size, ft)
-        self.tmp_int = zeros(size, np.int64)
-        self.tmp_flag = zeros(size, np.int8)
+        self.order = zeros(max(nf, self.nb, 1), np.int64)
+        self.spare = {name: cuda.device_array_like(getattr(self, name)) for name in SORTED}
+        if self.motions is not None:     # the boundary sort permutes through these
+            nb = max(self.nb, 1)
+            self.tmp_pos = zeros((dim, nb), np.float64)
+            self.tmp_vel = zeros((dim, nb), ft)
+            self.tmp_rho = zeros(nb, ft)
+            self.tmp_int = zeros(nb, np.int64)
+            self.tmp_flag = zeros(nb, np.int8)
         self.bstatus = cuda.to_device(np.zeros(max(self.nb, 1), np.int8))
-        self.counter = cuda.to_device(np.zeros(2, np.int64))
-        self.deepest = cuda.to_device(np.full(1, -np.inf))
+        self.tally = cuda.to_device(np.array(self.gk.TALLY_RESET))
+        self.tally_host = cuda.pinned_array(self.gk.TALLY, np.float64)
+        self.pending_flagged = 0
         # Placeholders keep one signature for every feature set (see CpuBackend._allocate).
         self.near = cuda.to_device(np.full(nf if self.features.near_wall else 1, -1, np.int64))
         if self.normal is None:
             self.normal = cuda.to_device(np.zeros((dim, 1)))
-        self.stats = cuda.to_device(np.zeros(3, ft))
+
+    def _go(self, kernel, n, *args, threads=None):
+        """Launch ``kernel`` over ``n`` threads (or one block of ``threads``), counted."""
+        gk = self.gk
+        self.launches += 1
+        if threads:
+            kernel[1, threads](*args)
+        else:
+            kernel[gk.blocks(n), gk.THREADS](*args)
+
+    def _read(self, array, host=None):
+        """``array`` copied to the host (into ``host`` if given): a blocking read, counted."""
+        self.reads += 1
+        return array.copy_to_host(host)
 
     def _sort(self, first, n, status, table, arrays):
-        """Particles ``first .. first + n`` sorted by cell on the device: ``table`` becomes
-        their cell start table, every array in ``arrays`` is permuted alike."""
+        """Moving solids: particles ``first .. first + n`` sorted by cell on the device
+        through the scratch arrays: ``table`` becomes their cell start table, every array in
+        ``arrays`` is permuted alike."""
         gk, g, prm = self.gk, self.grid, self.params
-        bl = gk.blocks(n)
-        gk.fill_zero[gk.blocks(g.ncells + 2), gk.THREADS](table)
-        gk.cell_keys[bl, gk.THREADS](self.pos, first, n, status, prm.ox, prm.oy, prm.oz,
-                                     prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, table)
-        gk.prefix_sum[1, gk.SCAN_THREADS](table, first)
-        self.fill.copy_to_device(table)
+        self._go(gk.fill_zero, g.ncells + 2, table)
+        self._go(gk.cell_keys, n, self.pos, first, n, status, prm.ox, prm.oy, prm.oz,
+                 prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, table)
+        self._go(gk.prefix_sum, 1, table, first, table, self.fill, self.tally,
+                 threads=gk.SCAN_THREADS)
         order = self.order[:n]
-        gk.scatter[bl, gk.THREADS](self.keys, first, n, self.fill, order)
+        self._go(gk.scatter, n, self.keys, first, n, self.fill, order)
         for arr in arrays:
             tmp = self._tmp(arr)
             if arr.ndim == 2:
-                gk.gather_rows[bl, gk.THREADS](arr, order, tmp)
-                gk.put_rows[bl, gk.THREADS](tmp, first, n, arr)
+                self._go(gk.gather_rows, n, arr, order, tmp)
+                self._go(gk.put_rows, n, tmp, first, n, arr)
             else:
-                gk.gather[bl, gk.THREADS](arr, order, tmp)
-                gk.put[bl, gk.THREADS](tmp, first, n, arr)
+                self._go(gk.gather, n, arr, order, tmp)
+                self._go(gk.put, n, tmp, first, n, arr)
 
     def _tmp(self, arr):
         """The scratch array of ``arr``'s kind (rank and type)."""
@@ -115,14 +140,36 @@ class CudaBackend(Backend):
             return self.tmp_int
         return self.tmp_flag if arr.dtype == np.int8 else self.tmp_rho
 
+    def _count_fluid(self):
+        """The fluid's cell keys and counts where no corrector made them (set-up, resume)."""
+        gk, g, prm, nb, nfa = self.gk, self.grid, self.params, self.nb, self.nfa
+        self._go(gk.fill_zero, g.ncells + 2, self.counts)
+        self._go(gk.cell_keys, nfa, self.pos, nb, nfa, self.status, prm.ox, prm.oy, prm.oz,
+                 prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, self.counts)
+        self.counts_stale = False
+
     def sort_fluid(self):
-        nb, nfa = self.nb, self.nfa
-        if nfa == 0:
-            return
-        self._sort(nb, nfa, self.status, self.fstart,
-                   (self.pos, self.vel, self.rho, self.ids, self.keys))
-        self.gk.fill_zero[self.gk.blocks(nfa), self.gk.THREADS](self.status)
-        self.nfa = int(self.fstart[self.grid.ncells]) - nb
+        """The fluid in cell order, from the keys and counts the last corrector made: the start
+        table, each particle's slot, then one permute into the spare buffers (swapped in);
+        the particles the corrector flagged end up past the active ones."""
+        gk, nb, nfa = self.gk, self.nb, self.nfa
+        if self.counts_stale:
+            self._count_fluid()
+        self._go(gk.prefix_sum, 1, self.counts, nb, self.fstart, self.fill, self.tally,
+                 threads=gk.SCAN_THREADS)
+        if nfa:
+            self._go(gk.scatter, nfa, self.keys, nb, nfa, self.fill, self.order)
+        sp = self.spare
+        self._go(self.kernels.permute_fluid, self.n, self.order, nb, nfa, self.n,
+                 *(getattr(self, name) for name in SORTED), *(sp[name] for name in SORTED),
+                 self.press, self.status, self.counts, self.params)
+        for name in SORTED:
+            current = getattr(self, name)
+            setattr(self, name, sp[name])
+            sp[name] = current
+        self.nfa -= self.pending_flagged
+        self.pending_flagged = 0
+        self.counts_stale = True      # until a corrector counts the cells again
 
     def sort_boundary(self):
         """Moving solids: the boundary particles sorted by cell again, and ``brow`` updated."""
@@ -130,102 +177,95 @@ class CudaBackend(Backend):
         arrays = [getattr(self, name) for name in BOUNDARY_ARRAYS if name != "keys"
                   and getattr(self, name) is not None]
         self._sort(0, nb, self.bstatus, self.bstart, arrays + [self.keys])
-        gk.row_of_id[gk.blocks(nb), gk.THREADS](self.ids, nb, self.brow)
+        self._go(gk.row_of_id, nb, self.ids, nb, self.brow)
 
     def move_boundary(self, poses):
-        gk = self.gk
-        self.kernels.move_boundary[gk.blocks(self.nb), gk.THREADS](
-            self.ref_pos, self.ref_normal, self.bsolid, self.cuda.to_device(poses), self.nb,
-            self.pos, self.vel, self.normal)
+        self._go(self.kernels.move_boundary, self.nb, self.ref_pos, self.ref_normal,
+                 self.bsolid, self.cuda.to_device(poses), self.nb, self.pos, self.vel,
+                 self.normal)
 
     # The two half steps ---------------------------------------------------------------------
     def compute_forces(self):
-        k, gk, g, prm = self.kernels, self.gk, self.grid, self.params
-        nb, nfa = self.nb, self.nfa
-        k.pressures[gk.blocks(nb + nfa), gk.THREADS](self.rho, self.press, nb + nfa, prm)
-        k.fluid_forces[gk.blocks(nfa), gk.THREADS](
-            self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys, self.bstart,
-            self.fstart, g.nx, g.ny, prm, self.acc, self.drho, self.vrate, self.near)
-        if self.features.boundary == "dbc":
-            k.boundary_continuity[gk.blocks(nb), gk.THREADS](
-                self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny, prm, self.drho)
-        gk.fill_zero[1, gk.THREADS](self.stats)
-        k.dt_stats[gk.blocks(nfa), gk.THREADS](self.acc, self.vel, self.vrate, nb, nfa,
-                                               self.stats)
-        a2, v2, rate = (float(x) for x in self.stats.copy_to_host())
-        return np.sqrt(a2), np.sqrt(v2), rate
+        """Forces, continuity and (DBC) the boundary continuity in one launch; the pressures
+        they read were made where the densities were (permute, mDBC, predictor)."""
+        g, nb, nfa = self.grid, self.nb, self.nfa
+        threads = nb + nfa if self.features.boundary == "dbc" else nfa
+        self._go(self.kernels.forces, threads, self.pos, self.vel, self.rho, self.press, nb,
+                 nfa, self.keys, self.bstart, self.fstart, g.nx, g.ny, self.params, self.acc,
+                 self.drho, self.vrate, self.near, self.tally)
+
+    def force_stats(self):
+        t = self._read(self.tally, self.tally_host)
+        return float(np.sqrt(t[0])), float(np.sqrt(t[1])), float(t[2])
 
     def boundary_correction(self, everywhere: bool):
-        gk, g = self.gk, self.grid
-        self.kernels.mdbc_ghost_density[gk.blocks(self.nb), gk.THREADS](
-            self.pos, self.rho, self.rho_wall, self.wall_sum, self.nb, self.normal, self.keys,
-            self.fstart, g.nx, g.ny, g.nz, self.params, self.wall_read, everywhere)
-
-    def _both(self):
-        return self.gk.blocks(max(self.nfa, self.nb)), self.gk.THREADS
+        g = self.grid
+        self._go(self.kernels.mdbc_ghost_density, self.nb, self.pos, self.rho, self.press,
+                 self.rho_wall, self.wall_sum, self.nb, self.normal, self.keys, self.fstart,
+                 g.nx, g.ny, g.nz, self.params, self.wall_read, everywhere)
 
     def predict(self, dt):
-        self.kernels.predictor[self._both()](
-            self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, 0.5 * dt,
-            self.pos_n, self.vel_n, self.rho_n, self.params)
+        self._go(self.kernels.predictor, max(self.nfa, self.nb), self.pos, self.vel,
+                 self.rho, self.press, self.acc, self.drho, self.nb, self.nfa, 0.5 * dt,
+                 self.pos_n, self.vel_n, self.rho_n, self.params)
 
     def correct(self, dt):
-        self.gk.fill_zero[1, 2](self.counter)
-        self.gk.fill_value[1, 1](self.deepest, -np.inf)
-        self.kernels.corrector[self._both()](
-            self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, dt,
-            self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.near,
-            self.normal, self.counter, self.deepest)
-        flagged, inside = self.counter.copy_to_host()
-        return int(flagged), int(inside), float(self.deepest.copy_to_host()[0])
+        g = self.grid
+        self._go(self.kernels.corrector, max(self.nfa, self.nb), self.pos, self.vel,
+                 self.rho, self.acc, self.drho, self.nb, self.nfa, dt, self.pos_n, self.vel_n,
+                 self.rho_n, self.params, self.status, self.near, self.normal, self.keys,
+                 self.counts, g.nx, g.ny, g.nz, g.ncells, self.tally)
+        self.counts_stale = False
+        t = self._read(self.tally, self.tally_host)
+        self.pending_flagged = int(t[3])
+        stats = (float(np.sqrt(t[0])), float(np.sqrt(t[1])), float(t[2]))
+        return self.pending_flagged, int(t[4]), float(t[5]), stats
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
         nb, nfa = self.nb, self.nfa
-        status = self.status.copy_to_host()[:nfa]
+        status = self._read(self.status)[:nfa]
         idx = np.nonzero(status)[0]
         i = nb + idx
-        pos, vel = self.pos.copy_to_host(), self.vel.copy_to_host()
+        pos, vel = self._read(self.pos), self._read(self.vel)
         where = pos[:, i].T.copy()
         lost = ~np.isfinite(where).all(axis=1)
-        where[lost] = self.pos_n.copy_to_host()[:, idx].T[lost]   # where the step began
-        return (self.ids.copy_to_host()[i], status[idx], where, vel[:, i].T.copy(),
-                self.rho.copy_to_host()[i])
+        where[lost] = self._read(self.pos_n)[:, idx].T[lost]   # where the step began
+        return (self._read(self.ids)[i], status[idx], where, vel[:, i].T.copy(),
+                self._read(self.rho)[i])
 
     def host_arrays(self):
         n = self.nb + self.nfa
-        return {"position": self.pos.copy_to_host()[:, :n].T,
-                "velocity": self.vel.copy_to_host()[:, :n].T,
-                "density": self.rho.copy_to_host()[:n], "id": self.ids.copy_to_host()[:n]}
+        return {"position": self._read(self.pos)[:, :n].T,
+                "velocity": self._read(self.vel)[:, :n].T,
+                "density": self._read(self.rho)[:n], "id": self._read(self.ids)[:n]}
 
     def boundary_normals(self):
-        n = self.normal.copy_to_host()
+        n = self._read(self.normal)
         return n[:, :self.nb].T.copy() if n.shape[1] == self.nb else np.zeros((self.nb, self.dim))
 
     def wall_pressures(self):
         from engine.eos import tait_pressure
         prm = self.params
-        return tait_pressure(self.rho_wall.copy_to_host().astype(np.float64), prm.b_coef,
+        return tait_pressure(self._read(self.rho_wall).astype(np.float64), prm.b_coef,
                              prm.inv_rho0)
 
     def pressures_now(self):
         self.refresh_pressures()
-        return self.press.copy_to_host()
+        return self._read(self.press)
 
     # Probes run on the device; only their sums come back.
     def refresh_pressures(self):
         n = self.nb + self.nfa
-        self.kernels.pressures[self.gk.blocks(n), self.gk.THREADS](self.rho, self.press, n,
-                                                                    self.params)
+        self._go(self.kernels.pressures, n, self.rho, self.press, n, self.params)
 
     def _point_sums(self, points: np.ndarray) -> np.ndarray:
-        g, gk = self.grid, self.gk
+        g = self.grid
         pts = self.cuda.to_device(np.ascontiguousarray(points, np.float64))
         out = self.cuda.device_array((2, points.shape[1]), np.float64)
-        self.kernels.probe_points[gk.blocks(points.shape[1]), gk.THREADS](
-            pts, self.pos, self.rho, self.press, self.fstart, g.nx, g.ny, g.nz, self.params,
-            out)
-        return out.copy_to_host()
+        self._go(self.kernels.probe_points, points.shape[1], pts, self.pos, self.rho,
+                 self.press, self.fstart, g.nx, g.ny, g.nz, self.params, out)
+        return self._read(out)
 
     def probe_point_sums(self, point):
         sw, spw = self._point_sums(np.array(self.point3(point), np.float64).reshape(3, 1))[:, 0]
@@ -237,7 +277,7 @@ class CudaBackend(Backend):
         return self._point_sums(np.vstack([np.full_like(zs, x), np.full_like(zs, y), zs]))[0]
 
     def ids_host(self):
-        return self.ids.copy_to_host()
+        return self._read(self.ids)
 
     def set_sensors(self, ids, weights, start, points, solids):
         """As ``CpuBackend.set_sensors``; the tables and integrals live on the device."""
@@ -246,7 +286,7 @@ class CudaBackend(Backend):
                         for k, v in self.sensor_tables(ids, weights, start, points,
                                                        solids).items()}
         if self.wall_read is not None:
-            self.wall_read.copy_to_device(self.wall_read_flags(ids, self.brow.copy_to_host()))
+            self.wall_read.copy_to_device(self.wall_read_flags(ids, self._read(self.brow)))
         n = len(start) - 1
         self.sensor_out = cuda.to_device(np.zeros((n, 2)))
         self.sensor_acc = cuda.to_device(np.zeros((n, 3)))
@@ -254,54 +294,52 @@ class CudaBackend(Backend):
     def set_sensor_points(self, points):
         self.sensors["points"].copy_to_device(points)
 
-    def _sensors_now(self):
-        g, gk, s = self.grid, self.gk, self.sensors
+    def _sensors_now(self, dt=0.0, wet_sum=0.0, accumulate=False):
+        g, s = self.grid, self.sensors
         wall = self.rho_wall if self.rho_wall is not None else self.rho
         wet = self.wall_sum if self.wall_sum is not None else self.rho
-        self.kernels.sensors_now[gk.blocks(self.sensor_out.shape[0]), gk.THREADS](
-            s["ids"], s["weights"], s["start"], s["points"], self.brow, self.pos, self.rho,
-            self.press, wall, wet, self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out)
+        self._go(self.kernels.sensors_now, self.sensor_out.shape[0], s["ids"], s["weights"],
+                 s["start"], s["points"], self.brow, self.pos, self.rho, self.press, wall, wet,
+                 self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out, self.sensor_acc,
+                 dt, wet_sum, accumulate)
 
     def sensors_now(self):
         self._sensors_now()
-        return self.sensor_out.copy_to_host()
+        return self._read(self.sensor_out)
 
     def accumulate_sensors(self, dt, wet_sum):
-        """The step's sensor integrals, on the device (nothing comes back)."""
-        self._sensors_now()
-        gk = self.gk
-        gk.accumulate_sensors[gk.blocks(self.sensor_out.shape[0]), gk.THREADS](
-            self.sensor_out, self.sensor_acc, dt, wet_sum)
+        """The step's sensor integrals, on the device, in one launch (nothing comes back)."""
+        self._sensors_now(dt, wet_sum, True)
 
     def sensor_means(self):
-        out = self.sensor_acc.copy_to_host()
+        out = self._read(self.sensor_acc)
         self.sensor_acc.copy_to_device(np.zeros_like(out))
         return out
 
     def probe_kinetic_energy(self):
-        gk = self.gk
         out = self.cuda.to_device(np.zeros(1, np.float64))
-        gk.kinetic_energy[gk.blocks(self.nfa), gk.THREADS](self.vel, self.nb, self.nfa,
-                                                          self.params.mass, out)
-        return float(out.copy_to_host()[0])
+        self._go(self.gk.kinetic_energy, self.nfa, self.vel, self.nb, self.nfa,
+                 self.params.mass, out)
+        return float(self._read(out)[0])
 
     def fluid_energy(self, guards) -> float:
-        gk, prm = self.gk, self.params
+        prm = self.params
         out = self.cuda.to_device(np.zeros(1, np.float64))
-        gk.fluid_energy[gk.blocks(self.nfa), gk.THREADS](
-            self.pos, self.vel, self.rho, self.nb, self.nfa, prm.mass, prm.gx, prm.gy, prm.gz,
-            prm.b_coef, prm.rho0, out)
-        return float(out.copy_to_host()[0])
+        self._go(self.gk.fluid_energy, self.nfa, self.pos, self.vel, self.rho, self.nb,
+                 self.nfa, prm.mass, prm.gx, prm.gy, prm.gz, prm.b_coef, prm.rho0, out)
+        return float(self._read(out)[0])
 
     # Checkpoints ----------------------------------------------------------------------------
     def export_arrays(self):
         names = ("pos", "vel", "rho", "ids", "keys", "status", "bstart", "brow",
                  "sensor_acc") + tuple(
             n for n in BOUNDARY_ARRAYS if n not in ("pos", "vel", "rho", "ids", "keys"))
-        return {name: getattr(self, name).copy_to_host() for name in names
+        return {name: self._read(getattr(self, name)) for name in names
                 if getattr(self, name) is not None}
 
     def import_arrays(self, arrays):
+        """A checkpoint's arrays; the next step sorts them (with the active count the caller
+        restores: excluded particles stay past it)."""
         for name, value in arrays.items():
             getattr(self, name).copy_to_device(np.ascontiguousarray(value))
-        self.sort_fluid()
+        self.counts_stale = True

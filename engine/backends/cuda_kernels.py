@@ -2,10 +2,22 @@
 
 The kernel bodies are the per-particle functions of :mod:`engine.backends.interactions`, the
 same source the CPU loops run, compiled here with ``numba.cuda.jit(device=True)``. Around them:
-the cell sort that keeps the fluid ordered by cell on the device (keys, counts with atomics, a
-one-block prefix sum, a scatter, gathers) and the reductions the time step needs. Nothing
-returns to the host inside a step but the three maxima of the time-step rule, the number of
-flagged particles and the number of active ones.
+the cell sort that keeps the fluid ordered by cell on the device and the reductions the time
+step needs. A step is at most eight launches (``CudaBackend`` counts them):
+
+1. ``prefix_sum``: the cell start table from the counts the last corrector made (and the step's
+   tally reset);
+2. ``scatter``: each particle's slot in its cell;
+3. ``permute_fluid``: every particle array into its spare buffer in cell order (the buffers are
+   then swapped), pressures from the densities, the counts zeroed for the next step;
+4. ``mdbc_ghost_density`` (mDBC);
+5. and 7. ``forces`` (DBC: the boundary continuity in the same launch);
+6. ``predictor``;
+8. ``corrector``, which also gives each particle its cell key for the next sort and counts it.
+
+The maxima of the time-step rule, the flagged particles and those inside solids are reduced in
+each block (shared memory) and combined across blocks with one atomic per block into a small
+tally, the only thing read back in a step.
 
 Within a cell, the scatter orders particles by atomic arrival, so neighbour sums run in an
 order that can differ from the CPU's (and from run to run): CPU/GPU results agree to rounding,
@@ -17,7 +29,7 @@ from __future__ import annotations
 import functools
 import math
 
-from numba import cuda, int64
+from numba import cuda, float64, int64
 
 from engine.backends.features import Features
 from engine.backends.interactions import (OK, KernelSet, compiled_physics,
@@ -52,62 +64,63 @@ def cuda_kernels(feat: Features) -> KernelSet:
         if i < n:
             pressure_at(i, rho, press, prm)
 
-    def fluid_forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm,
-                     acc, drho, vrate, near):
-        ii = cuda.grid(1)
-        if ii < nfa:
+    def forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm, acc, drho,
+               vrate, near, tally):
+        """Fluid forces and continuity; with DBC the first ``nb`` threads take the boundary
+        continuity. The block's largest |a|^2, |v|^2 and viscous rate go to ``tally[0:3]``."""
+        k = cuda.grid(1)
+        ii = k - nb if DBC else k
+        a2 = v2 = rate = 0.0
+        if DBC and k < nb:
+            boundary_continuity_at(k, pos, vel, keys, fstart, nx, ny, prm, drho)
+        elif 0 <= ii < nfa:
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
                             acc, drho, vrate, near)
+            for d in range(DIM):
+                a2 += acc[d, ii] * acc[d, ii]
+                v2 += vel[d, nb + ii] * vel[d, nb + ii]
+            rate = vrate[ii]
+        block_reduce(tally, a2, v2, rate, False)
 
-    def boundary_continuity(pos, vel, nb, keys, fstart, nx, ny, prm, drho):
-        b = cuda.grid(1)
-        if b < nb:
-            boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho)
-
-    def mdbc_ghost_density(pos, rho, rho_wall, wall_sum, nb, normal, keys, fstart, nx, ny, nz,
-                           prm, wall_read, everywhere):
+    def mdbc_ghost_density(pos, rho, press, rho_wall, wall_sum, nb, normal, keys, fstart, nx,
+                           ny, nz, prm, wall_read, everywhere):
         b = cuda.grid(1)
         if b < nb and wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read,
                                              everywhere):
             mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny, nz,
                                   prm)
+            pressure_at(b, rho, press, prm)
 
-    def predictor(pos, vel, rho, acc, drho, nb, nfa, half, pos_n, vel_n, rho_n, prm):
+    def predictor(pos, vel, rho, press, acc, drho, nb, nfa, half, pos_n, vel_n, rho_n, prm):
+        """Symplectic predictor, and the pressures of the predicted densities."""
         k = cuda.grid(1)
         if k < nfa:
             predict_fluid_at(k, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n)
+            pressure_at(nb + k, rho, press, prm)
         if DBC and k < nb:
             predict_boundary_at(k, rho, drho, half, rho_n, prm)
+            pressure_at(k, rho, press, prm)
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
-                  near, normal, counter, deepest):
-        """Symplectic corrector; ``counter`` gets the flagged particles and those inside solids,
-        ``deepest`` the largest depth inside one (both zeroed / -inf before)."""
+                  near, normal, keys, counts, nx, ny, nz, ncells, tally):
+        """Symplectic corrector. Each fluid particle gets its cell key for the next sort
+        (``ncells`` if flagged) and is counted in ``counts``; the block's flagged particles,
+        those inside solids and the largest depth inside one go to ``tally[3:6]``."""
         k = cuda.grid(1)
+        flagged = inside = 0.0
+        depth = -math.inf
         if k < nfa:
             code, depth = correct_fluid_at(k, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
                                            rho_n, prm, status, near, normal)
             if code != OK:
-                cuda.atomic.add(counter, 0, 1)
+                flagged = 1.0
             if depth > prm.inside_depth:
-                cuda.atomic.add(counter, 1, 1)
-            if depth > -math.inf:
-                cuda.atomic.max(deepest, 0, depth)
+                inside = 1.0
+            count_cell(pos, nb + k, status[k] != 0, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx,
+                       ny, nz, ncells, keys, counts)
         if DBC and k < nb:
             correct_boundary_at(k, rho, drho, dt, rho_n, prm)
-
-    def dt_stats(acc, vel, vrate, nb, nfa, stats):
-        """Largest |acceleration|^2, |velocity|^2 and viscous rate into ``stats`` (zeroed)."""
-        ii = cuda.grid(1)
-        if ii < nfa:
-            a2 = acc[0, ii] * acc[0, ii]
-            v2 = vel[0, nb + ii] * vel[0, nb + ii]
-            for d in range(1, DIM):
-                a2 += acc[d, ii] * acc[d, ii]
-                v2 += vel[d, nb + ii] * vel[d, nb + ii]
-            cuda.atomic.max(stats, 0, a2)
-            cuda.atomic.max(stats, 1, v2)
-            cuda.atomic.max(stats, 2, vrate[ii])
+        block_reduce(tally, flagged, inside, depth, True)
 
     def probe_points(points, pos, rho, press, fstart, nx, ny, nz, prm, out):
         """Probes: ``out[:, k] = (sum V W, sum p V W)`` at each point (one thread each)."""
@@ -119,14 +132,45 @@ def cuda_kernels(feat: Features) -> KernelSet:
             out[1, k] = spw
 
     def sensors_now(ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
-                    fstart, nx, ny, nz, prm, out):
-        """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``."""
+                    fstart, nx, ny, nz, prm, out, acc, dt, wet_sum, accumulate):
+        """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``; with
+        ``accumulate`` also its time integrals over the probe interval,
+        ``acc[s] += dt (p if wet else 0, wet, 1)``, wet when the sum reaches ``wet_sum``."""
         s = cuda.grid(1)
         if s < out.shape[0]:
             p, wet = sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall,
                                wall_sum, fstart, nx, ny, nz, prm)
             out[s, 0] = p
             out[s, 1] = wet
+            if accumulate:
+                if wet >= wet_sum:
+                    acc[s, 0] += dt * p
+                    acc[s, 1] += dt
+                acc[s, 2] += dt
+
+    def permute_fluid(order, nb, nfa, n, pos, vel, rho, ids, keys, pos2, vel2, rho2, ids2,
+                      keys2, press, status, counts, prm):
+        """Rows ``0..n`` of the particle arrays into their spares: the fluid rows
+        ``nb..nb + nfa`` in the cell order of ``order``, the others (boundary, excluded fluid)
+        as they are; the pressures of the densities, the fluid's status cleared, and
+        (grid-stride: there can be more cells than particles) the cell counts zeroed for the
+        next corrector."""
+        k = cuda.grid(1)
+        if k < n:
+            src = order[k - nb] if nb <= k < nb + nfa else k
+            for d in range(DIM):
+                pos2[d, k] = pos[d, src]
+                vel2[d, k] = vel[d, src]
+            rho2[k] = rho[src]
+            ids2[k] = ids[src]
+            keys2[k] = keys[src]
+            pressure_at(k, rho2, press, prm)
+            if nb <= k < nb + nfa:
+                status[k - nb] = 0
+        c = k
+        while c < counts.shape[0]:
+            counts[c] = 0
+            c += cuda.gridsize(1)
 
     def move_boundary(ref_pos, ref_normal, bsolid, poses, nb, pos, vel, normal):
         b = cuda.grid(1)
@@ -134,49 +178,96 @@ def cuda_kernels(feat: Features) -> KernelSet:
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
 
     bodies = particle_functions(feat, PHYSICS, _device)
-    kernels = {"pressures": pressures, "fluid_forces": fluid_forces, "dt_stats": dt_stats,
+    kernels = {"pressures": pressures, "forces": forces, "permute_fluid": permute_fluid,
                "probe_points": probe_points, "sensors_now": sensors_now,
-               "move_boundary": move_boundary,
-               "predictor": predictor, "corrector": corrector}
-    if DBC:
-        kernels["boundary_continuity"] = boundary_continuity
-    else:
+               "move_boundary": move_boundary, "predictor": predictor, "corrector": corrector}
+    if not DBC:
         kernels["mdbc_ghost_density"] = mdbc_ghost_density
     return KernelSet(**{name: cuda.jit(specialise(fn, bodies, feat.variant))
                           for name, fn in kernels.items()})
 
 
-# The fluid's cell sort on the device ----------------------------------------------------------
+# The cell sort on the device, and the step's tally --------------------------------------------
+
+# The tally's slots: the time-step maxima (|a|^2, |v|^2, viscous rate), then the corrector's
+# flagged particles, particles inside solids and largest depth inside one.
+TALLY = 6
+TALLY_RESET = (0.0, 0.0, 0.0, 0.0, 0.0, -math.inf)
+
+
+@_device
+def count_cell(pos, i, flagged, ox, oy, oz, inv_cell, nx, ny, nz, ncells, keys, counts):
+    """Cell key of particle ``i`` (``ncells`` if ``flagged``), counted into ``counts[key + 1]``."""
+    if flagged:
+        key = ncells
+    else:
+        y = pos[1, i] if pos.shape[0] == 3 else 0.0
+        key = cell_key(pos[0, i], y, pos[pos.shape[0] - 1, i], ox, oy, oz, inv_cell, nx, ny, nz)
+    keys[i] = key
+    cuda.atomic.add(counts, key + 1, 1)
+
+
+@_device
+def block_reduce(tally, x0, x1, x2, sums):
+    """Three per-thread values combined over the block in shared memory, then into ``tally``
+    with one atomic each per block: maxima into ``tally[0:3]``, or with ``sums`` the sums of
+    ``x0`` and ``x1`` and the maximum of ``x2`` into ``tally[3:6]``. Every thread of the block
+    must call it (it synchronises)."""
+    sh = cuda.shared.array((3, THREADS), float64)
+    t = cuda.threadIdx.x
+    sh[0, t] = x0
+    sh[1, t] = x1
+    sh[2, t] = x2
+    cuda.syncthreads()
+    step = THREADS // 2
+    while step > 0:
+        if t < step:
+            if sums:
+                sh[0, t] += sh[0, t + step]
+                sh[1, t] += sh[1, t + step]
+            else:
+                sh[0, t] = max(sh[0, t], sh[0, t + step])
+                sh[1, t] = max(sh[1, t], sh[1, t + step])
+            sh[2, t] = max(sh[2, t], sh[2, t + step])
+        cuda.syncthreads()
+        step //= 2
+    if t == 0:
+        if sums:
+            cuda.atomic.add(tally, 3, sh[0, 0])
+            cuda.atomic.add(tally, 4, sh[1, 0])
+            cuda.atomic.max(tally, 5, sh[2, 0])
+        else:
+            cuda.atomic.max(tally, 0, sh[0, 0])
+            cuda.atomic.max(tally, 1, sh[1, 0])
+            cuda.atomic.max(tally, 2, sh[2, 0])
+
 
 @cuda.jit
 def cell_keys(pos, first, n, status, ox, oy, oz, inv_cell, nx, ny, nz, ncells, keys, counts):
     """Cell key of particles ``first..first+n`` (``ncells`` for flagged ones), counted per key
-    into ``counts[key + 1]``."""
+    into ``counts[key + 1]`` (where no corrector has done it: set-up, resume, moving walls)."""
     k = cuda.grid(1)
     if k < n:
-        i = first + k
-        if status[k] != 0:
-            key = ncells
-        else:
-            y = pos[1, i] if pos.shape[0] == 3 else 0.0
-            key = cell_key(pos[0, i], y, pos[pos.shape[0] - 1, i], ox, oy, oz, inv_cell,
-                           nx, ny, nz)
-        keys[i] = key
-        cuda.atomic.add(counts, key + 1, 1)
+        count_cell(pos, first + k, status[k] != 0, ox, oy, oz, inv_cell, nx, ny, nz, ncells,
+                   keys, counts)
 
 
 @cuda.jit
-def prefix_sum(table, first):
-    """In place, one block: ``table[c] = first + sum(table[:c + 1])`` (the cell start table)."""
+def prefix_sum(counts, first, table, fill, tally):
+    """One block: ``table[c] = first + sum(counts[:c + 1])`` (the cell start table; ``counts``
+    may be ``table`` itself), copied into ``fill`` (the scatter's cursors); the step's tally
+    reset."""
     partial = cuda.shared.array(SCAN_THREADS, dtype=int64)
     t = cuda.threadIdx.x
+    if t < TALLY:
+        tally[t] = TALLY_RESET[t]
     n = table.shape[0]
     chunk = (n + SCAN_THREADS - 1) // SCAN_THREADS
     lo = min(t * chunk, n)
     hi = min(lo + chunk, n)
     s = 0
     for c in range(lo, hi):
-        s += table[c]
+        s += counts[c]
     partial[t] = s
     cuda.syncthreads()
     if t == 0:
@@ -188,8 +279,9 @@ def prefix_sum(table, first):
     cuda.syncthreads()
     run = partial[t]
     for c in range(lo, hi):
-        run += table[c]
+        run += counts[c]
         table[c] = run
+        fill[c] = run
 
 
 @cuda.jit
@@ -261,19 +353,6 @@ def fluid_energy(pos, vel, rho, nb, nfa, mass, gx, gy, gz, b_coef, rho0, out):
 
 
 @cuda.jit
-def accumulate_sensors(now, acc, dt, wet_sum):
-    """Sensor time integrals over a probe interval: ``acc[s] += dt (p if wet else 0, wet, 1)``,
-    wet when the wetness sum reaches ``wet_sum``."""
-    s = cuda.grid(1)
-    if s < now.shape[0]:
-        wet = now[s, 1] >= wet_sum
-        if wet:
-            acc[s, 0] += dt * now[s, 0]
-            acc[s, 1] += dt
-        acc[s, 2] += dt
-
-
-@cuda.jit
 def row_of_id(ids, n, brow):
     """``brow[ids[r]] = r`` for the first ``n`` rows (where each boundary particle now is)."""
     r = cuda.grid(1)
@@ -286,10 +365,3 @@ def fill_zero(a):
     k = cuda.grid(1)
     if k < a.shape[0]:
         a[k] = 0
-
-
-@cuda.jit
-def fill_value(a, value):
-    k = cuda.grid(1)
-    if k < a.shape[0]:
-        a[k] = value

@@ -213,3 +213,30 @@ def test_a_dbc_wall_sensor_on_a_rolling_tank_moves_on_the_device_as_on_the_cpu()
         b.place_walls(1.0)
     assert np.array_equal(cpu.sensors["points"], gpu.sensors["points"].copy_to_host())
     assert not np.allclose(cpu.sensors["points"], cpu.sensor_ref)      # it did turn
+
+
+def test_a_gpu_resume_after_an_exclusion_matches_the_uninterrupted_gpu_run(tmp_path):
+    # The device sort takes its cell counts from the corrector; a resumed run has none and
+    # must count the active particles only, so the one excluded before the checkpoint stays
+    # out. The device sums in atomic-arrival order: the two runs agree to rounding.
+    case = _case("2d-mdbc-fourtakas-float64")
+    whole, half = tmp_path / "whole", tmp_path / "half"
+    n = 8
+
+    def one_out(b):
+        pos = b.pos.copy_to_host()
+        pos[0, b.nb] = -10.0           # one fluid particle far left of the domain
+        b.pos.copy_to_device(pos)
+
+    for folder, steps in ((whole, n), (half, n // 2)):
+        box, hook = tamper_at(2, one_out)
+        box["sim"] = Simulation(case, folder, "cuda", callbacks=Callbacks(should_stop=hook))
+        assert box["sim"].run(max_steps=steps).n_excluded == 1
+    resumed = Simulation.resume(half, "cuda").run(max_steps=n // 2)
+    assert resumed.n_excluded == 1 and resumed.steps == n
+    with h5py.File(whole / "result.h5") as fa, h5py.File(half / "result.h5") as fb:
+        a, b = (f["frames"][sorted(f["frames"])[-1]] for f in (fa, fb))
+        assert a.attrs["step"] == b.attrs["step"] == n
+        ia, ib = np.argsort(a["id"][...]), np.argsort(b["id"][...])
+        assert np.array_equal(a["id"][...][ia], b["id"][...][ib])
+        assert np.abs(a["position"][...][ia] - b["position"][...][ib]).max() <= 1e-12

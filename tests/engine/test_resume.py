@@ -3,8 +3,8 @@
 import h5py
 import numpy as np
 
-from engine.run import Simulation
-from tests.engine.cases import preset
+from engine.run import Callbacks, Simulation
+from tests.engine.cases import preset, tamper_at, tank_2d
 
 
 def _last_frame(path):
@@ -37,3 +37,28 @@ def test_resume_reproduces_an_uninterrupted_run_bitwise(tmp_path):
     for k in probes_a:
         assert np.array_equal(probes_a[k][0], probes_b[k][0])
         assert np.array_equal(probes_a[k][1], probes_b[k][1], equal_nan=True)
+
+
+def _one_out(b):
+    b.pos[0, b.nb] = -10.0          # one fluid particle far left of the domain
+
+
+def test_a_particle_excluded_before_the_checkpoint_stays_excluded_after_it(tmp_path):
+    # The checkpoint holds excluded particles past the active ones; the resumed run must sort
+    # only the active ones (sorting all of them brought the excluded one back and cut an
+    # active one off), so the two runs end with the same particles in the same state.
+    case = tank_2d(dp=0.02, depth=0.3, end=1.0)
+    whole, half = tmp_path / "whole", tmp_path / "half"
+    n = 60
+    for folder, steps in ((whole, n), (half, n // 2)):
+        box, hook = tamper_at(10, _one_out)
+        box["sim"] = Simulation(case, folder, callbacks=Callbacks(should_stop=hook))
+        report = box["sim"].run(max_steps=steps)
+        assert report.n_excluded == 1
+    resumed = Simulation.resume(half).run(max_steps=n // 2)
+    assert resumed.n_excluded == 1
+    step_a, _, state_a, _ = _last_frame(whole)
+    step_b, _, state_b, _ = _last_frame(half)
+    assert step_a == step_b == n
+    for k in state_a:
+        assert np.array_equal(state_a[k], state_b[k]), k
