@@ -15,7 +15,9 @@ rest, each part started only while the deadline leaves it time (a skipped part s
 3. a size series (about 0.1, 1, 4 and 16 million particles, a few steps each): microseconds
    per particle-step and GPU bytes per particle, float32;
 4. float32 against float64 on the still-water wedge (dp = 0.02 m, 4 s): wall-pressure error and
-   particle-steps/s.
+   particle-steps/s;
+5. the kernel cache: the headline's features run in this other process, whose first step
+   should take a fraction of the headline's (kernels loaded, not compiled).
 Every line is flushed as it is printed, so a run stopped at its time limit keeps what it found.
 """
 
@@ -120,7 +122,8 @@ def headline(sizes, record):
     c = spheric(sizes, "mdbc")
     r = timed_run(c, "mDBC")
     print(f"   {r.n_fluid + r.n_boundary:,} particles, c0 = {c.c0:.2f} m/s", flush=True)
-    record.write_text(json.dumps({"mdbc_run_time_s": r.run_time_s}))
+    record.write_text(json.dumps({"mdbc_run_time_s": r.run_time_s,
+                                  "mdbc_compile_time_s": r.compile_time_s}))
 
 
 def dbc_ratio(sizes, record):
@@ -134,6 +137,14 @@ def dbc_ratio(sizes, record):
         print("   mDBC/DBC run-time ratio: no headline run recorded", flush=True)
 
 
+def step_counts(b):
+    """Kernel launches and blocking reads of one more step of a running backend ``b``."""
+    dt = b._dt(b.force_stats())          # the last step's dt rule (read before counting)
+    launches, reads = b.launches, b.reads
+    b.step(dt, 0.0)
+    return b.launches - launches, b.reads - reads
+
+
 def size_series(preset, h_over_dp, dps, steps, deadline):
     print(f"3. size series ({preset}, h/dp = {h_over_dp}, mDBC, float32)")
     for dp in dps:
@@ -145,12 +156,11 @@ def size_series(preset, h_over_dp, dps, steps, deadline):
         b = make(c, "cuda")
         n = b.nb + b.nfa
         used = gpu_bytes_used() - base
-        launches, reads = b.launches, b.reads
         wall, _ = time_steps(b, steps, warmup=2, repeats=1)
-        per = steps + 2          # the timed steps and the warm-up
+        launches, reads = step_counts(b)
         print(f"   dp = {dp}: {n:,} particles, {1e6 * wall / (steps * n):.4f} us/particle-step, "
-              f"{used / n:.0f} bytes/particle, {(b.launches - launches) / per:.1f} launches "
-              f"and {(b.reads - reads) / per:.1f} blocking reads per step", flush=True)
+              f"{used / n:.0f} bytes/particle, {launches} launches and {reads} blocking reads "
+              "per step", flush=True)
         del b
 
 
@@ -166,6 +176,19 @@ def precision_on_wedge(dp, t_end):
               f"{r.particle_steps_per_s:,.0f} particle-steps/s", flush=True)
 
 
+def kernel_cache(sizes, record):
+    """A process that did not compile the headline's kernels runs its features (the same case
+    at twice the spacing, a few steps): its first step's time against the headline's."""
+    preset, dp, h_over_dp, _ = sizes["spheric"]
+    print("5. kernel cache: the headline's features in another process", flush=True)
+    c = case(preset, 2 * dp, h_over_dp, "mdbc", end=1.0, output_interval=1.0)
+    with tempfile.TemporaryDirectory() as d:
+        r = Simulation(c, d, "cuda").run(max_steps=3)
+    head = json.loads(record.read_text()).get("mdbc_compile_time_s") if record.exists() else None
+    print(f"   first step here {r.compile_time_s:.2f} s (compile, if any, and one step); in the "
+          f"headline's process {'-' if head is None else f'{head:.2f}'} s", flush=True)
+
+
 FULL = {"parity": (0.02, 50), "spheric": (SPHERIC, 0.02, 1.3, 6.0),
         "sizes": (SPHERIC, 1.3, [0.024, 0.0105, 0.0066, 0.0042], 5), "wedge": (0.02, 4.0)}
 TINY = {"parity": (0.1, 2), "spheric": (WEDGE, 0.1, 2.0, 0.002),
@@ -178,7 +201,8 @@ def rest(sizes, record, deadline):
                                           sizes["parity"][1])),
              ("2. DBC run", lambda: dbc_ratio(sizes, record)),
              ("3. size series", lambda: size_series(*sizes["sizes"], deadline)),
-             ("4. precision", lambda: precision_on_wedge(*sizes["wedge"]))]
+             ("4. precision", lambda: precision_on_wedge(*sizes["wedge"])),
+             ("5. kernel cache", lambda: kernel_cache(sizes, record))]
     for name, run in parts:
         if time.time() >= deadline:
             print(f"{name}: skipped, the time limit is reached", flush=True)

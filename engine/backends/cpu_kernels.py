@@ -16,7 +16,8 @@ from engine.backends.features import Features
 from engine.backends.interactions import (OK, KernelSet, compiled_physics,
                                           particle_functions, specialise)
 
-PHYSICS = compiled_physics(njit(cache=True))
+PHYSICS = {precision: compiled_physics(njit(cache=True), precision)
+           for precision in ("float64", "float32")}
 
 # Floating-point licences for the pair loops (7 % faster in 3D): contraction to FMA,
 # reassociation and fast reciprocals, but no assumption that values are finite, so a NaN still
@@ -119,7 +120,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
         for b in prange(nb):
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
 
-    bodies = particle_functions(feat, PHYSICS, njit(cache=True, inline="always"),
+    bodies = particle_functions(feat, PHYSICS[feat.precision], njit(cache=True, inline="always"),
                                 njit(cache=True, fastmath=FAST, inline="always"))
     plain = njit(parallel=True, cache=True)
     pairs = njit(parallel=True, cache=True, fastmath=FAST)

@@ -40,8 +40,12 @@ from engine.neighbours import cell_key as _cell_key
 THREADS = 128
 SCAN_THREADS = 256
 
-_device = cuda.jit(device=True)
-PHYSICS = compiled_physics(_device)
+# Cached on disk (engine._numba_cache: a folder per engine source), so that a second process
+# with the same features starts without compiling.
+_device = cuda.jit(device=True, cache=True)
+_kernel = cuda.jit(cache=True)
+PHYSICS = {precision: compiled_physics(_device, precision)
+           for precision in ("float64", "float32")}
 cell_key = _device(_cell_key.py_func)
 tait_internal_energy = _device(_tait_internal_energy)
 
@@ -177,14 +181,21 @@ def cuda_kernels(feat: Features) -> KernelSet:
         if b < nb:
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
 
-    bodies = particle_functions(feat, PHYSICS, _device)
+    bodies = particle_functions(feat, PHYSICS[feat.precision], _device)
     kernels = {"pressures": pressures, "forces": forces, "permute_fluid": permute_fluid,
                "probe_points": probe_points, "sensors_now": sensors_now,
                "move_boundary": move_boundary, "predictor": predictor, "corrector": corrector}
     if not DBC:
         kernels["mdbc_ghost_density"] = mdbc_ghost_density
-    return KernelSet(**{name: cuda.jit(specialise(fn, bodies, feat.variant))
-                          for name, fn in kernels.items()})
+    # float32 neighbour sums with fast maths (flush to zero, approximate division and square
+    # root, fused multiply-adds): no finite-math assumption, so a NaN still reaches the
+    # corrector's check, which is compiled without it.
+    pairs = cuda.jit(cache=True, fastmath=True) if feat.precision == "float32" else _kernel
+    return KernelSet(**{name: (pairs if name in PAIR_KERNELS else _kernel)(
+        specialise(fn, bodies, feat.variant)) for name, fn in kernels.items()})
+
+
+PAIR_KERNELS = ("forces", "mdbc_ghost_density")
 
 
 # The cell sort on the device, and the step's tally --------------------------------------------
@@ -242,7 +253,7 @@ def block_reduce(tally, x0, x1, x2, sums):
             cuda.atomic.max(tally, 2, sh[2, 0])
 
 
-@cuda.jit
+@_kernel
 def cell_keys(pos, first, n, status, ox, oy, oz, inv_cell, nx, ny, nz, ncells, keys, counts):
     """Cell key of particles ``first..first+n`` (``ncells`` for flagged ones), counted per key
     into ``counts[key + 1]`` (where no corrector has done it: set-up, resume, moving walls)."""
@@ -252,7 +263,7 @@ def cell_keys(pos, first, n, status, ox, oy, oz, inv_cell, nx, ny, nz, ncells, k
                    keys, counts)
 
 
-@cuda.jit
+@_kernel
 def prefix_sum(counts, first, table, fill, tally):
     """One block: ``table[c] = first + sum(counts[:c + 1])`` (the cell start table; ``counts``
     may be ``table`` itself), copied into ``fill`` (the scatter's cursors); the step's tally
@@ -284,7 +295,7 @@ def prefix_sum(counts, first, table, fill, tally):
         fill[c] = run
 
 
-@cuda.jit
+@_kernel
 def scatter(keys, first, n, fill, order):
     """``order[slot - first] = i`` for each particle, slots taken from its cell's ``fill``."""
     k = cuda.grid(1)
@@ -294,7 +305,7 @@ def scatter(keys, first, n, fill, order):
         order[slot - first] = i
 
 
-@cuda.jit
+@_kernel
 def gather_rows(src, order, dst):
     k = cuda.grid(1)
     if k < order.shape[0]:
@@ -302,7 +313,7 @@ def gather_rows(src, order, dst):
             dst[d, k] = src[d, order[k]]
 
 
-@cuda.jit
+@_kernel
 def put_rows(tmp, first, n, dst):
     k = cuda.grid(1)
     if k < n:
@@ -310,21 +321,21 @@ def put_rows(tmp, first, n, dst):
             dst[d, first + k] = tmp[d, k]
 
 
-@cuda.jit
+@_kernel
 def gather(src, order, dst):
     k = cuda.grid(1)
     if k < order.shape[0]:
         dst[k] = src[order[k]]
 
 
-@cuda.jit
+@_kernel
 def put(tmp, first, n, dst):
     k = cuda.grid(1)
     if k < n:
         dst[first + k] = tmp[k]
 
 
-@cuda.jit
+@_kernel
 def kinetic_energy(vel, nb, nfa, mass, out):
     """Probe: total kinetic energy of the active fluid, summed into ``out[0]`` (zeroed)."""
     ii = cuda.grid(1)
@@ -335,7 +346,7 @@ def kinetic_energy(vel, nb, nfa, mass, out):
         cuda.atomic.add(out, 0, 0.5 * mass * v2)
 
 
-@cuda.jit
+@_kernel
 def fluid_energy(pos, vel, rho, nb, nfa, mass, gx, gy, gz, b_coef, rho0, out):
     """Energy guard: kinetic + gravitational + elastic energy of the fluid into ``out[0]``."""
     ii = cuda.grid(1)
@@ -352,7 +363,7 @@ def fluid_energy(pos, vel, rho, nb, nfa, mass, gx, gy, gz, b_coef, rho0, out):
         cuda.atomic.add(out, 0, mass * e)
 
 
-@cuda.jit
+@_kernel
 def row_of_id(ids, n, brow):
     """``brow[ids[r]] = r`` for the first ``n`` rows (where each boundary particle now is)."""
     r = cuda.grid(1)
@@ -360,7 +371,7 @@ def row_of_id(ids, n, brow):
         brow[ids[r]] = r
 
 
-@cuda.jit
+@_kernel
 def fill_zero(a):
     k = cuda.grid(1)
     if k < a.shape[0]:

@@ -28,6 +28,8 @@ from __future__ import annotations
 import math
 import types
 
+import numpy as np
+
 from engine import eos, forces, kernels, mdbc
 from engine.backends.features import DIFFUSION_CODES, Features
 from engine.eos import tait_pressure
@@ -35,6 +37,7 @@ from engine.forces import (artificial_viscosity, continuity_term, density_diffus
                            hydrostatic_density_difference, hydrostatic_scale, momentum_factor,
                            viscous_dt_rate)
 from engine.kernels import wendland_grad_factor, wendland_w
+from engine.literals import single_precision, typed_literals
 from engine.mdbc import boundary_density, solve_ghost_system_2d, solve_ghost_system_3d
 from engine.neighbours import (cell_key, face_gap2, key_cell, point_cell, row_cells,
                                row_span)
@@ -74,22 +77,32 @@ def specialise(fn, namespace: dict, variant: str):
     return clone
 
 
-def compiled_physics(device) -> dict:
-    """The physics functions compiled with ``device``, by name."""
-    return {name: device(fn) for name, fn in PHYSICS.items()}
+def compiled_physics(device, precision: str = "float64") -> dict:
+    """The physics functions compiled with ``device``, by name; for float32 each with its
+    module's float constants and literals as float32 (``engine.literals``), so that float32
+    arguments give float32 arithmetic throughout."""
+    if precision == "float64":
+        return {name: device(fn) for name, fn in PHYSICS.items()}
+    return {name: device(specialise(fn, single_precision(fn.__globals__), precision))
+            for name, fn in PHYSICS.items()}
 
 
-# Bound in the bodies' globals by particle_functions, per feature set (see separation_in).
+# Bound in the bodies' globals by particle_functions, per feature set (see separation_in):
+# the helpers, and the pair arithmetic's type with its literals (float32 or float64).
 separation = wall_contact_at = point_sums_at = None
+REAL = ZERO = ONE = HALF = None
 
 
 def separation_in(dim: int):
     """``separation(x, y, z, pos, j)``: the offset ``(x, y, z) - r_j`` of a point from particle
     ``j`` and its squared length, with no y arithmetic in 2D (``dim`` is a compile-time
-    constant of the closure)."""
+    constant of the closure). The difference is taken in float64 (the positions' type) and
+    then rounded to the pair arithmetic's type ``REAL``: a neighbour's offset is small, so in
+    float32 it keeps its relative precision however far from the origin the pair is (the role
+    of DualSPHysics' cell-relative positions)."""
     def separation(x, y, z, pos, j):
-        rx, rz = x - pos[0, j], z - pos[dim - 1, j]
-        ry = y - pos[1, j] if dim == 3 else 0.0
+        rx, rz = REAL(x - pos[0, j]), REAL(z - pos[dim - 1, j])
+        ry = REAL(y - pos[1, j]) if dim == 3 else ZERO
         return rx, ry, rz, rx * rx + ry * ry + rz * rz
     return separation
 
@@ -173,27 +186,30 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
-        press[i] = tait_pressure(rho[i], prm.b_coef, prm.inv_rho0)
+        press[i] = tait_pressure(rho[i], REAL(prm.b_coef), REAL(prm.inv_rho0))
 
     def fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
                         acc, drho, vrate, near):
         """Eqs. 1 and 5 for fluid particle ``nb + ii``: its density rate, acceleration and
         viscous time-step rate, summed over its boundary and fluid neighbours; with the
         no-penetration or inside-solid features, also its nearest boundary particle (or -1)."""
-        h, eta2, mass = prm.h, prm.eta2, prm.mass
+        h, eta2, mass, support2 = REAL(prm.h), REAL(prm.eta2), REAL(prm.mass), REAL(prm.support2)
+        inv_h, grad_coef, diff_coef = REAL(prm.inv_h), REAL(prm.grad_coef), REAL(prm.diff_coef)
+        gx, gy, gz = REAL(prm.gx), REAL(prm.gy), REAL(prm.gz)
         i = nb + ii
         xi, zi = pos[0, i], pos[DIM - 1, i]
         yi = pos[1, i] if DIM == 3 else 0.0
         vxi, vzi = vel[0, i], vel[DIM - 1, i]
-        vyi = vel[1, i] if DIM == 3 else 0.0
+        vyi = vel[1, i] if DIM == 3 else ZERO
         rhoi, pi = rho[i], press[i]
-        inv_rhoi = 1.0 / rhoi
-        hyd_i = prm.hydro_coef * hydrostatic_scale(rhoi, prm.rho0) if DIFF == 2 else 0.0
-        ax = ay = az = 0.0
-        dr = 0.0
-        vr = 0.0
+        inv_rhoi = ONE / rhoi
+        hyd_i = REAL(prm.hydro_coef) * hydrostatic_scale(rhoi, REAL(prm.rho0)) if DIFF == 2 \
+            else ZERO
+        ax = ay = az = ZERO
+        dr = ZERO
+        vr = ZERO
         nearest = -1
-        r2_nearest = prm.support2
+        r2_nearest = support2
         cx, cy, cz, fx, fy, fz = key_cell(keys[i], xi, yi, zi, nx, ny, prm)
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
@@ -203,31 +219,31 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 # diffusion.
                 for j in range(bstart[lo], bstart[hi]):
                     rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
-                    if r2 >= prm.support2:
+                    if r2 >= support2:
                         continue
                     if NEAR and r2 < r2_nearest:
                         r2_nearest = r2
                         nearest = j
-                    fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
+                    fac = wendland_grad_factor(math.sqrt(r2) * inv_h, grad_coef)
                     # One expression for fixed and moving walls (a fixed wall's velocity is
                     # the constant 0), so that a motion at rest computes the same bits.
-                    vxb = vel[0, j] if MOVING else 0.0
-                    vzb = vel[DIM - 1, j] if MOVING else 0.0
+                    vxb = vel[0, j] if MOVING else ZERO
+                    vzb = vel[DIM - 1, j] if MOVING else ZERO
                     vdotr = (vxi - vxb) * rx + (vzi - vzb) * rz
                     if DIM == 3:
-                        vdotr += (vyi - (vel[1, j] if MOVING else 0.0)) * ry
+                        vdotr += (vyi - (vel[1, j] if MOVING else ZERO)) * ry
                     rhoj = rho[j]
-                    inv_rhoj = 1.0 / rhoj
+                    inv_rhoj = ONE / rhoj
                     dr += continuity_term(mass, vdotr, fac)
                     if WALL_DIFF:
                         ddr = rhoj - rhoi
                         if DIFF == 2:
-                            x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
+                            x_h = -hyd_i * (gx * rx + gy * ry + gz * rz)
                             ddr -= hydrostatic_density_difference(x_h, rhoi)
                         dr += density_diffusion_term(ddr, r2, fac, mass * inv_rhoj,
-                                                     prm.diff_coef, eta2)
-                    visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0_bound,
-                                                0.5 * (rhoi + rhoj), eta2)
+                                                     diff_coef, eta2)
+                    visc = artificial_viscosity(vdotr, r2, h, REAL(prm.alpha_c0_bound),
+                                                HALF * (rhoi + rhoj), eta2)
                     s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
                     ax += s * rx
                     ay += s * ry
@@ -235,33 +251,33 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
                 for j in range(fstart[lo], fstart[hi]):
                     rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
-                    if r2 >= prm.support2:  # j == i passes: its every term is exactly 0
+                    if r2 >= support2:  # j == i passes: its every term is exactly 0
                         continue
-                    fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
+                    fac = wendland_grad_factor(math.sqrt(r2) * inv_h, grad_coef)
                     vdotr = (vxi - vel[0, j]) * rx + (vzi - vel[DIM - 1, j]) * rz
                     if DIM == 3:
                         vdotr += (vyi - vel[1, j]) * ry
                     rhoj = rho[j]
-                    inv_rhoj = 1.0 / rhoj
+                    inv_rhoj = ONE / rhoj
                     dr += continuity_term(mass, vdotr, fac)
                     if DIFF != 0:
                         ddr = rhoj - rhoi
                         if DIFF == 2:
-                            x_h = -hyd_i * (prm.gx * rx + prm.gy * ry + prm.gz * rz)
+                            x_h = -hyd_i * (gx * rx + gy * ry + gz * rz)
                             ddr -= hydrostatic_density_difference(x_h, rhoi)
                         dr += density_diffusion_term(ddr, r2, fac, mass * inv_rhoj,
-                                                     prm.diff_coef, eta2)
-                    visc = artificial_viscosity(vdotr, r2, h, prm.alpha_c0,
-                                                0.5 * (rhoi + rhoj), eta2)
+                                                     diff_coef, eta2)
+                    visc = artificial_viscosity(vdotr, r2, h, REAL(prm.alpha_c0),
+                                                HALF * (rhoi + rhoj), eta2)
                     s = momentum_factor(pi, press[j], inv_rhoi, inv_rhoj, visc, mass, fac)
                     ax += s * rx
                     ay += s * ry
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
-        acc[0, ii] = ax + prm.gx
-        acc[DIM - 1, ii] = az + prm.gz
+        acc[0, ii] = ax + gx
+        acc[DIM - 1, ii] = az + gz
         if DIM == 3:
-            acc[1, ii] = ay + prm.gy
+            acc[1, ii] = ay + gy
         drho[i] = dr
         vrate[ii] = vr
         if NEAR:
@@ -271,10 +287,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         """DBC: boundary particle ``b`` evolves its density by continuity with the fluid."""
         xb, zb = pos[0, b], pos[DIM - 1, b]
         yb = pos[1, b] if DIM == 3 else 0.0
-        vxb = vel[0, b] if MOVING else 0.0
-        vzb = vel[DIM - 1, b] if MOVING else 0.0
-        vyb = vel[1, b] if MOVING and DIM == 3 else 0.0
-        dr = 0.0
+        vxb = vel[0, b] if MOVING else ZERO
+        vzb = vel[DIM - 1, b] if MOVING else ZERO
+        vyb = vel[1, b] if MOVING and DIM == 3 else ZERO
+        support2, inv_h, grad_coef = REAL(prm.support2), REAL(prm.inv_h), REAL(prm.grad_coef)
+        mass = REAL(prm.mass)
+        dr = ZERO
         cx, cy, cz, fx, fy, fz = key_cell(keys[b], xb, yb, zb, nx, ny, prm)
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
@@ -282,13 +300,13 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                                    prm.support2)
                 for j in range(fstart[lo], fstart[hi]):
                     rx, ry, rz, r2 = separation(xb, yb, zb, pos, j)
-                    if r2 >= prm.support2:
+                    if r2 >= support2:
                         continue
-                    fac = wendland_grad_factor(math.sqrt(r2) * prm.inv_h, prm.grad_coef)
+                    fac = wendland_grad_factor(math.sqrt(r2) * inv_h, grad_coef)
                     vdotr = (vxb - vel[0, j]) * rx + (vzb - vel[DIM - 1, j]) * rz
                     if DIM == 3:
                         vdotr += (vyb - vel[1, j]) * ry
-                    dr += continuity_term(prm.mass, vdotr, fac)
+                    dr += continuity_term(mass, vdotr, fac)
         drho[b] = dr
 
     def wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read, everywhere):
@@ -318,32 +336,33 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         ``r_b + 2 n_b`` (Eqs. 9-12), and the same linear field read at its interface point,
         midway between particle and ghost (``rho_wall``: the density on the wall surface
         itself); ``wall_sum`` keeps the fluid's kernel sum at the ghost (how wet it is)."""
-        h, inv_h = prm.h, prm.inv_h
+        h, inv_h, support2 = REAL(prm.h), REAL(prm.inv_h), REAL(prm.support2)
+        mass, alpha_d, grad_coef = REAL(prm.mass), REAL(prm.alpha_d), REAL(prm.grad_coef)
         gx = pos[0, b] + 2.0 * normal[0, b]
         gz = pos[DIM - 1, b] + 2.0 * normal[DIM - 1, b]
         gy = pos[1, b] + 2.0 * normal[1, b] if DIM == 3 else 0.0
         cx, cy, cz, fx, fy, fz = point_cell(gx, gy, gz, nx, ny, nz, prm)
         # Rows/columns 1.. of the scaled matrix are sum V (-h F) u_r u_c / h: symmetric, so
         # only the upper triangle is summed.
-        a00 = a01 = a02 = a03 = a10 = a11 = a12 = a13 = 0.0
-        a20 = a22 = a23 = a30 = a33 = 0.0
-        b0 = b1 = b2 = b3 = 0.0
+        a00 = a01 = a02 = a03 = a10 = a11 = a12 = a13 = ZERO
+        a20 = a22 = a23 = a30 = a33 = ZERO
+        b0 = b1 = b2 = b3 = ZERO
         for dz in range(-1, 2):
             for dy in range(DY0, DY1):
                 lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
                                    prm.support2)
                 for j in range(fstart[lo], fstart[hi]):
-                    ux, uz = pos[0, j] - gx, pos[DIM - 1, j] - gz
-                    uy = pos[1, j] - gy if DIM == 3 else 0.0
+                    ux, uz = REAL(pos[0, j] - gx), REAL(pos[DIM - 1, j] - gz)
+                    uy = REAL(pos[1, j] - gy) if DIM == 3 else ZERO
                     r2 = ux * ux + uy * uy + uz * uz
-                    if r2 >= prm.support2:
+                    if r2 >= support2:
                         continue
                     q = math.sqrt(r2) * inv_h
                     rhoj = rho[j]
-                    vol = prm.mass / rhoj
-                    vw = vol * wendland_w(q, prm.alpha_d)
+                    vol = mass / rhoj
+                    vw = vol * wendland_w(q, alpha_d)
                     # h grad_g W_gj = h F (r_g - r_j) = -h F u, times the volume.
-                    vf = -vol * h * wendland_grad_factor(q, prm.grad_coef)
+                    vf = -vol * h * wendland_grad_factor(q, grad_coef)
                     wx, wz = vf * ux, vf * uz
                     ux, uz = ux * inv_h, uz * inv_h
                     a00 += vw
@@ -366,7 +385,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                         a30 += wy
                         a33 += wy * uy
                         b3 += wy * rhoj
-        dxb, dzb = pos[0, b] - gx, pos[DIM - 1, b] - gz
+        dxb, dzb = REAL(pos[0, b] - gx), REAL(pos[DIM - 1, b] - gz)
         if DIM == 2:
             rho_g, sx, sz, cond = solve_ghost_system_2d(a00, a01, a02, a10, a11, a12,
                                                         a20, a12, a22, b0, b1, b2)
@@ -376,11 +395,11 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             rho_g, sx, sz, sy, cond = solve_ghost_system_3d(
                 a00, a01, a02, a03, a10, a11, a12, a13, a20, a12, a22, a23,
                 a30, a13, a23, a33, b0, b1, b2, b3)
-            slope = (dxb * sx + (pos[1, b] - gy) * sy + dzb * sz) * inv_h
-        rho[b] = boundary_density(a00, b0, rho_g, slope, cond, prm.cond_max, prm.rho0,
-                                  prm.wall_floor)
-        rho_wall[b] = boundary_density(a00, b0, rho_g, 0.5 * slope, cond, prm.cond_max,
-                                       prm.rho0, prm.wall_floor)
+            slope = (dxb * sx + REAL(pos[1, b] - gy) * sy + dzb * sz) * inv_h
+        cond_max, rho0, floor = REAL(prm.cond_max), REAL(prm.rho0), REAL(prm.wall_floor)
+        rho[b] = boundary_density(a00, b0, rho_g, slope, cond, cond_max, rho0, floor)
+        rho_wall[b] = boundary_density(a00, b0, rho_g, HALF * slope, cond, cond_max, rho0,
+                                       floor)
         wall_sum[b] = a00
 
     def predict_fluid_at(ii, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n):
@@ -484,6 +503,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             normal[1, b] = poses[s, 3] * nx0 + poses[s, 4] * ny0 + poses[s, 5] * nz0
 
     namespace = dict(physics)
+    namespace.update(typed_literals(feat.precision),
+                     REAL=np.float32 if feat.precision == "float32" else np.float64)
 
     def build(fn, compiler=device):
         """``fn`` compiled over the physics and the helpers built before it."""

@@ -4,10 +4,11 @@ Both backends run the same per-particle functions in the same precision; only th
 which neighbour contributions are summed differs (cell order on the CPU, atomic arrival on the
 GPU) and the CPU may contract to FMA. In float64 that is rounding of order 1e-16 per sum, so
 after three steps positions agree to 1e-12 m and velocities and densities to 1e-10 of their
-scale. In float32 the stored values round at 6e-8, and the simulator evaluates float32
-expressions in float32 (NumPy 2 scalar rules) where compiled code promotes them to float64;
-the pressure's seventh power amplifies that rounding sevenfold, and the accelerations come from
-pressure differences, so the bound is 5e-4 of the velocity scale (1e-5 of rho0 for density).
+scale. In float32 both sum the pairs in float32, which rounds at 6e-8 per operation, in their
+different orders (and the CPU with fast-math contraction, the simulator without); the
+pressure's seventh power amplifies that rounding sevenfold, and the accelerations come from
+pressure differences, so the bound is 5e-4 of the velocity scale (measured 1.1e-4; 1e-5 of rho0
+for density).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from engine.geometry import build_particles
 from engine.neighbours import compute_keys, counting_sort
 from engine.probes import ProbeSampler
 from engine.run import Callbacks, Simulation, make_backend
-from tests.engine.cases import rolling_tank, tamper_at, tank_2d
+from tests.engine.cases import preset, rolling_tank, tamper_at, tank_2d
 
 STEPS = 3
 
@@ -240,3 +241,36 @@ def test_a_gpu_resume_after_an_exclusion_matches_the_uninterrupted_gpu_run(tmp_p
         ia, ib = np.argsort(a["id"][...]), np.argsort(b["id"][...])
         assert np.array_equal(a["id"][...][ia], b["id"][...][ib])
         assert np.abs(a["position"][...][ia] - b["position"][...][ib]).max() <= 1e-12
+
+
+def test_float32_on_the_gpu_follows_float64_on_the_cpu_on_the_wedge():
+    # The GPU in float32 (fields and pair arithmetic) against the CPU in float64, ten steps of
+    # the still-water wedge at dp = 0.1 m. float32 rounds a density of 1000 kg/m^3 at 6e-5,
+    # c0^2 times that is 0.03 Pa (6e-6 rho g H); ten steps of such roundings, through the
+    # momentum equation and (at walls) the ghost's gradient extrapolation, measured 4e-5 rho g H
+    # in the fluid and 2e-4 at the wet walls. Bounds: 2e-4 and 1e-3 of rho g H, a tenth of
+    # mDBC's 1 % wall accuracy. Walls whose ghost has no real support (kernel sum below the
+    # wet rule's 0.25) are left out: a fluid particle at exactly 2h from their ghost is in
+    # support in one precision and not in the other, which switches their Shepard value.
+    def wedge(precision):
+        return preset("still_water_wedge", resolution={"dp": 0.1},
+                      physics={"boundary": "mdbc", "precision": precision},
+                      time={"end": 1.0, "output_interval": 1.0}, output={"vtk": False})
+
+    double = wedge("float64")
+    cpu, gpu = _backend(double, "cpu"), _backend(wedge("float32"), "cuda")
+    dt_c = dt_g = math.inf
+    for _ in range(10):
+        out_c, out_g = cpu.step(dt_c, 0.0), gpu.step(dt_g, 0.0)
+        dt_c, dt_g = out_c.dt_next, out_g.dt_next
+    rho_g_h = double.fluid.rho0 * 9.81 * 0.5
+
+    def fluid_pressures(b):
+        p, ids = np.asarray(b.pressures_now(), np.float64), np.asarray(b.ids_host())
+        fluid = slice(b.nb, b.nb + b.nfa)
+        return p[fluid][np.argsort(ids[fluid])]
+
+    assert np.abs(fluid_pressures(cpu) - fluid_pressures(gpu)).max() <= 2e-4 * rho_g_h
+    wet = np.asarray(cpu.wall_sum) >= 0.25
+    assert wet.sum() > 100
+    assert np.abs(cpu.wall_pressures() - gpu.wall_pressures())[wet].max() <= 1e-3 * rho_g_h

@@ -35,12 +35,6 @@ def _run(cmd, env, timeout):
     return r.stdout
 
 
-# Opt-in: the simulator's speed in this rehearsal varied from 2 s to over 4 minutes for the same
-# two tiny steps on this 2-core machine (not yet understood), too erratic for CI's time limit.
-@pytest.mark.skipif(os.environ.get("SPH_GPU_IMAGE_TEST") != "1",
-                    reason="opt-in (SPH_GPU_IMAGE_TEST=1): in Numba's CUDA simulator this "
-                           "rehearsal took from 2 s to over 4 minutes for the same two tiny "
-                           "steps, too erratic for CI's time limit")
 def test_the_gpu_check_runs_on_the_gpu_images_packages_plus_the_wheels(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     venv, wheels, out = tmp_path / "venv", tmp_path / "whl", tmp_path / "out"
@@ -64,7 +58,8 @@ def test_the_gpu_check_runs_on_the_gpu_images_packages_plus_the_wheels(tmp_path)
     assert head[2].startswith("headline:") and "mDBC: completed" in head[3]
     assert " passed" in (out / "parity.log").read_text()
     rest = (out / "gpu_benchmark.log").read_text()
-    for part in ("1. parity", "2. ", "mDBC/DBC run-time ratio", "3. size series", "4. still"):
+    for part in ("1. parity", "2. ", "mDBC/DBC run-time ratio", "3. size series", "4. still",
+                 "5. kernel cache"):
         assert part in rest, part
     assert "skipped" not in rest and "failed" not in stdout
     # Nothing of this project's own environment leaked in: vtk is absent there.

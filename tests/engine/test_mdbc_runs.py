@@ -14,8 +14,9 @@ from engine.still_water import still_water_metrics
 from tests.engine.cases import preset
 
 
-def _wedge(dp, boundary, end):
-    return preset("still_water_wedge", resolution={"dp": dp}, physics={"boundary": boundary},
+def _wedge(dp, boundary, end, precision="float64"):
+    return preset("still_water_wedge", resolution={"dp": dp},
+                  physics={"boundary": boundary, "precision": precision},
                   time={"end": end, "output_interval": end}, output={"vtk": False})
 
 
@@ -48,6 +49,21 @@ def test_the_wedge_at_dp_0_02_meets_the_acceptance_figures(tmp_path):
     assert mdbc["fluid"] < 0.02 and abs(mdbc["gap"]) < 0.25, mdbc
     assert mdbc["kinetic_energy"] < dbc["kinetic_energy"]
     assert dbc["wall_flat"] > 3 * mdbc["wall_flat"]      # DBC, beside it: 10.7 % here
+
+
+def test_float32_pair_arithmetic_keeps_the_wedges_wall_error_within_10_percent(tmp_path):
+    # float32 fields and float32 pair arithmetic (as the GPU runs them), against float64, on
+    # the dp = 0.02 m wedge for 4 s with mDBC. The bound is the issue's: float32's wall RMS
+    # errors (flat, and wedge and corners) within 10 % of float64's.
+    metrics = {}
+    for precision in ("float64", "float32"):
+        folder = tmp_path / precision
+        report = Simulation(_wedge(0.02, "mdbc", 4.0, precision), folder).run()
+        assert report.verdict == "completed" and report.n_excluded == 0
+        metrics[precision] = still_water_metrics(folder / "result.h5")
+    double, single = metrics["float64"], metrics["float32"]
+    for key in ("wall_flat", "wall_corner"):
+        assert abs(single[key] - double[key]) <= 0.1 * double[key], (key, single, double)
 
 
 def test_a_wall_with_no_fluid_in_reach_keeps_a_finite_density(tmp_path):
