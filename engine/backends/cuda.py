@@ -317,14 +317,14 @@ class CudaBackend(Backend):
         return out
 
     def probe_kinetic_energy(self):
-        out = self.cuda.to_device(np.zeros(1, np.float64))
+        out = self.cuda.to_device(np.zeros(3))
         self._go(self.gk.kinetic_energy, self.nfa, self.vel, self.nb, self.nfa,
                  self.params.mass, out)
         return float(self._read(out)[0])
 
     def fluid_energy(self, guards) -> float:
         prm = self.params
-        out = self.cuda.to_device(np.zeros(1, np.float64))
+        out = self.cuda.to_device(np.zeros(3))
         self._go(self.gk.fluid_energy, self.nfa, self.pos, self.vel, self.rho, self.nb,
                  self.nfa, prm.mass, prm.gx, prm.gy, prm.gz, prm.b_coef, prm.rho0, out)
         return float(self._read(out)[0])

@@ -17,7 +17,8 @@ step needs. A step is at most eight launches (``CudaBackend`` counts them):
 
 The maxima of the time-step rule, the flagged particles and those inside solids are reduced in
 each block (shared memory) and combined across blocks with one atomic per block into a small
-tally, the only thing read back in a step.
+tally, the only thing read back in a step; the energy sums of the probe and the guard are
+reduced the same way.
 
 Within a cell, the scatter orders particles by atomic arrival, so neighbour sums run in an
 order that can differ from the CPU's (and from run to run): CPU/GPU results agree to rounding,
@@ -84,7 +85,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
                 a2 += acc[d, ii] * acc[d, ii]
                 v2 += vel[d, nb + ii] * vel[d, nb + ii]
             rate = vrate[ii]
-        block_reduce(tally, a2, v2, rate, False)
+        block_reduce(tally, 0, a2, v2, rate, False)
 
     def mdbc_ghost_density(pos, rho, press, rho_wall, wall_sum, nb, normal, keys, fstart, nx,
                            ny, nz, prm, wall_read, everywhere):
@@ -124,7 +125,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
                        ny, nz, ncells, keys, counts)
         if DBC and k < nb:
             correct_boundary_at(k, rho, drho, dt, rho_n, prm)
-        block_reduce(tally, flagged, inside, depth, True)
+        block_reduce(tally, 3, flagged, inside, depth, True)
 
     def probe_points(points, pos, rho, press, fstart, nx, ny, nz, prm, out):
         """Probes: ``out[:, k] = (sum V W, sum p V W)`` at each point (one thread each)."""
@@ -219,11 +220,11 @@ def count_cell(pos, i, flagged, ox, oy, oz, inv_cell, nx, ny, nz, ncells, keys, 
 
 
 @_device
-def block_reduce(tally, x0, x1, x2, sums):
-    """Three per-thread values combined over the block in shared memory, then into ``tally``
-    with one atomic each per block: maxima into ``tally[0:3]``, or with ``sums`` the sums of
-    ``x0`` and ``x1`` and the maximum of ``x2`` into ``tally[3:6]``. Every thread of the block
-    must call it (it synchronises)."""
+def block_reduce(out, first, x0, x1, x2, sums):
+    """Three per-thread values combined over the block in shared memory, then into
+    ``out[first:first + 3]`` with one atomic each per block: their maxima, or with ``sums`` the
+    sums of ``x0`` and ``x1`` and the maximum of ``x2``. Every thread of the block must call it
+    (it synchronises)."""
     sh = cuda.shared.array((3, THREADS), float64)
     t = cuda.threadIdx.x
     sh[0, t] = x0
@@ -244,13 +245,12 @@ def block_reduce(tally, x0, x1, x2, sums):
         step //= 2
     if t == 0:
         if sums:
-            cuda.atomic.add(tally, 3, sh[0, 0])
-            cuda.atomic.add(tally, 4, sh[1, 0])
-            cuda.atomic.max(tally, 5, sh[2, 0])
+            cuda.atomic.add(out, first, sh[0, 0])
+            cuda.atomic.add(out, first + 1, sh[1, 0])
         else:
-            cuda.atomic.max(tally, 0, sh[0, 0])
-            cuda.atomic.max(tally, 1, sh[1, 0])
-            cuda.atomic.max(tally, 2, sh[2, 0])
+            cuda.atomic.max(out, first, sh[0, 0])
+            cuda.atomic.max(out, first + 1, sh[1, 0])
+        cuda.atomic.max(out, first + 2, sh[2, 0])
 
 
 @_kernel
@@ -337,19 +337,23 @@ def put(tmp, first, n, dst):
 
 @_kernel
 def kinetic_energy(vel, nb, nfa, mass, out):
-    """Probe: total kinetic energy of the active fluid, summed into ``out[0]`` (zeroed)."""
+    """Probe: total kinetic energy of the active fluid, summed per block into ``out[0]``
+    (``out`` of 3, zeroed)."""
     ii = cuda.grid(1)
+    e = 0.0
     if ii < nfa:
-        v2 = 0.0
         for d in range(vel.shape[0]):
-            v2 += vel[d, nb + ii] * vel[d, nb + ii]
-        cuda.atomic.add(out, 0, 0.5 * mass * v2)
+            e += vel[d, nb + ii] * vel[d, nb + ii]
+        e *= 0.5 * mass
+    block_reduce(out, 0, e, 0.0, 0.0, True)
 
 
 @_kernel
 def fluid_energy(pos, vel, rho, nb, nfa, mass, gx, gy, gz, b_coef, rho0, out):
-    """Energy guard: kinetic + gravitational + elastic energy of the fluid into ``out[0]``."""
+    """Energy guard: kinetic + gravitational + elastic energy of the fluid, summed per block
+    into ``out[0]`` (``out`` of 3, zeroed)."""
     ii = cuda.grid(1)
+    e = 0.0
     if ii < nfa:
         i = nb + ii
         dim = pos.shape[0]
@@ -359,8 +363,8 @@ def fluid_energy(pos, vel, rho, nb, nfa, mass, gx, gy, gz, b_coef, rho0, out):
         gdotx = gx * pos[0, i] + gz * pos[dim - 1, i]
         if dim == 3:
             gdotx += gy * pos[1, i]
-        e = 0.5 * v2 - gdotx + tait_internal_energy(rho[i], b_coef, rho0)
-        cuda.atomic.add(out, 0, mass * e)
+        e = mass * (0.5 * v2 - gdotx + tait_internal_energy(rho[i], b_coef, rho0))
+    block_reduce(out, 0, e, 0.0, 0.0, True)
 
 
 @_kernel
