@@ -270,8 +270,8 @@ def prefix_sum(counts, first, table, fill, tally):
     reset."""
     partial = cuda.shared.array(SCAN_THREADS, dtype=int64)
     t = cuda.threadIdx.x
-    if t < TALLY:
-        tally[t] = TALLY_RESET[t]
+    if t < TALLY:      # TALLY_RESET, written out: the depth's slot starts at -inf
+        tally[t] = -math.inf if t == TALLY - 1 else 0.0
     n = table.shape[0]
     chunk = (n + SCAN_THREADS - 1) // SCAN_THREADS
     lo = min(t * chunk, n)
