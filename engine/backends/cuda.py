@@ -89,7 +89,7 @@ class CudaBackend(Backend):
             self.tmp_int = zeros(nb, np.int64)
             self.tmp_flag = zeros(nb, np.int8)
         self.bstatus = cuda.to_device(np.zeros(max(self.nb, 1), np.int8))
-        self.tally = cuda.to_device(np.array(self.gk.TALLY_RESET))
+        self.tally = cuda.to_device(np.zeros(self.gk.TALLY))    # each step's prefix sum resets it
         self.tally_host = cuda.pinned_array(self.gk.TALLY, np.float64)
         self.pending_flagged = 0
         # Placeholders keep one signature for every feature set (see CpuBackend._allocate).
@@ -115,10 +115,8 @@ class CudaBackend(Backend):
         """Moving solids: particles ``first .. first + n`` sorted by cell on the device
         through the scratch arrays: ``table`` becomes their cell start table, every array in
         ``arrays`` is permuted alike."""
-        gk, g, prm = self.gk, self.grid, self.params
-        self._go(gk.fill_zero, g.ncells + 2, table)
-        self._go(gk.cell_keys, n, self.pos, first, n, status, prm.ox, prm.oy, prm.oz,
-                 prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, table)
+        gk = self.gk
+        self._count_cells(first, n, status, table)
         self._go(gk.prefix_sum, 1, table, first, table, self.fill, self.tally,
                  threads=gk.SCAN_THREADS)
         order = self.order[:n]
@@ -140,21 +138,21 @@ class CudaBackend(Backend):
             return self.tmp_int
         return self.tmp_flag if arr.dtype == np.int8 else self.tmp_rho
 
-    def _count_fluid(self):
-        """The fluid's cell keys and counts where no corrector made them (set-up, resume)."""
-        gk, g, prm, nb, nfa = self.gk, self.grid, self.params, self.nb, self.nfa
-        self._go(gk.fill_zero, g.ncells + 2, self.counts)
-        self._go(gk.cell_keys, nfa, self.pos, nb, nfa, self.status, prm.ox, prm.oy, prm.oz,
-                 prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, self.counts)
-        self.counts_stale = False
+    def _count_cells(self, first, n, status, counts):
+        """Cell keys of particles ``first .. first + n`` and their counts per cell into
+        ``counts`` (zeroed first), where no corrector made them."""
+        gk, g, prm = self.gk, self.grid, self.params
+        self._go(gk.fill_zero, g.ncells + 2, counts)
+        self._go(gk.cell_keys, n, self.pos, first, n, status, prm.ox, prm.oy, prm.oz,
+                 prm.inv_cell, g.nx, g.ny, g.nz, g.ncells, self.keys, counts)
 
     def sort_fluid(self):
         """The fluid in cell order, from the keys and counts the last corrector made: the start
         table, each particle's slot, then one permute into the spare buffers (swapped in);
         the particles the corrector flagged end up past the active ones."""
         gk, nb, nfa = self.gk, self.nb, self.nfa
-        if self.counts_stale:
-            self._count_fluid()
+        if self.counts_stale:      # set-up, resume: no corrector has counted them
+            self._count_cells(nb, nfa, self.status, self.counts)
         self._go(gk.prefix_sum, 1, self.counts, nb, self.fstart, self.fill, self.tally,
                  threads=gk.SCAN_THREADS)
         if nfa:
@@ -195,8 +193,12 @@ class CudaBackend(Backend):
                  self.drho, self.vrate, self.near, self.tally)
 
     def force_stats(self):
-        t = self._read(self.tally, self.tally_host)
-        return float(np.sqrt(t[0])), float(np.sqrt(t[1])), float(t[2])
+        return self._maxima(self._read(self.tally, self.tally_host))
+
+    @staticmethod
+    def _maxima(tally):
+        """The time-step maxima (|a|, |v|, viscous rate) of a tally read to the host."""
+        return float(np.sqrt(tally[0])), float(np.sqrt(tally[1])), float(tally[2])
 
     def boundary_correction(self, everywhere: bool):
         g = self.grid
@@ -218,8 +220,7 @@ class CudaBackend(Backend):
         self.counts_stale = False
         t = self._read(self.tally, self.tally_host)
         self.pending_flagged = int(t[3])
-        stats = (float(np.sqrt(t[0])), float(np.sqrt(t[1])), float(t[2]))
-        return self.pending_flagged, int(t[4]), float(t[5]), stats
+        return self.pending_flagged, int(t[4]), float(t[5]), self._maxima(t)
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):

@@ -204,7 +204,6 @@ PAIR_KERNELS = ("forces", "mdbc_ghost_density")
 # The tally's slots: the time-step maxima (|a|^2, |v|^2, viscous rate), then the corrector's
 # flagged particles, particles inside solids and largest depth inside one.
 TALLY = 6
-TALLY_RESET = (0.0, 0.0, 0.0, 0.0, 0.0, -math.inf)
 
 
 @_device
@@ -270,7 +269,7 @@ def prefix_sum(counts, first, table, fill, tally):
     reset."""
     partial = cuda.shared.array(SCAN_THREADS, dtype=int64)
     t = cuda.threadIdx.x
-    if t < TALLY:      # TALLY_RESET, written out: the depth's slot starts at -inf
+    if t < TALLY:      # every slot at 0 but the depth's, which starts at -inf
         tally[t] = -math.inf if t == TALLY - 1 else 0.0
     n = table.shape[0]
     chunk = (n + SCAN_THREADS - 1) // SCAN_THREADS
