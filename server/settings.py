@@ -9,10 +9,13 @@ PostgreSQL and ``SPH_BROKER_URL`` / ``SPH_REDIS_URL`` at Redis (``docker-compose
 from __future__ import annotations
 
 import functools
+import re
 from pathlib import Path
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+STORAGE_URL = re.compile(r"^s3://[a-z0-9][a-z0-9.-]{1,61}[a-z0-9](/.*)?$")
 
 
 class Settings(BaseSettings):
@@ -53,6 +56,32 @@ class Settings(BaseSettings):
     gpu_queue: str = Field("gpu", description="Celery queue of GPU workers.")
     cpu_threads: int | None = Field(None, description="Numba threads for CPU jobs.")
     web_dir: Path | None = Field(None, description="Built web page to serve at /.")
+    storage_url: str | None = Field(None, description="Object store of job results, "
+                                    "s3://bucket[/prefix] (S3 or MinIO; the bucket is created "
+                                    "if missing); default: the job folders in data_dir.")
+    s3_endpoint_url: str | None = Field(None, description="The store's address when it is not "
+                                        "AWS, e.g. http://minio:9000.")
+    s3_access_key: str | None = Field(None, description="Store access key; default: boto3's "
+                                      "own chain (AWS_* variables, instance role).")
+    s3_secret_key: str | None = Field(None, description="Store secret key.")
+    s3_region: str = Field("us-east-1", description="Store region.")
+
+    @field_validator("storage_url")
+    @classmethod
+    def _storage_url_is_s3(cls, url):
+        if url is not None and not STORAGE_URL.match(url):
+            raise ValueError(f"SPH_STORAGE_URL must be s3://bucket or s3://bucket/prefix (a "
+                             f"bucket name of 3 to 63 lowercase letters, digits, dots and "
+                             f"hyphens), not {url!r}")
+        return url
+
+    @field_validator("s3_endpoint_url")
+    @classmethod
+    def _endpoint_is_http(cls, url):
+        if url is not None and not url.startswith(("http://", "https://")):
+            raise ValueError(f"SPH_S3_ENDPOINT_URL must start with http:// or https://, "
+                             f"not {url!r}")
+        return url
 
     @model_validator(mode="after")
     def _production_is_explicit(self):
