@@ -9,6 +9,9 @@ before it are hard-linked into the new folder (the engine replaces files, never 
 so a link is never changed under another attempt), or extracted from the source's
 ``result.h5`` when its frame files are gone.
 
+With an object store (``server.objectstore``) the layout is the same in the store: a worker's
+folders are scratch and the API reads a synced copy.
+
 One copy of the frames: while a job runs they are ``frames/frame_*.h5``; when it ends they are
 in ``result.h5`` and the frame files are removed. The VTK collection (``vtk.zip``) is built from
 ``result.h5`` on request. The checkpoint stays, so a finished job can be extended or restarted.
@@ -59,20 +62,29 @@ def has_checkpoint(folder: Path) -> bool:
     return (folder / CHECKPOINT).is_file()
 
 
-def resume_source(jobs_dir: Path, job_id: str, attempt: int,
-                  parent_folder: Path | None) -> Path | None:
+def resume_source(jobs_dir: Path, job_id: str, attempt: int, parent=None,
+                  store=None) -> Path | None:
     """The folder the ``attempt`` starts from: the newest earlier attempt with a checkpoint,
-    else the parent job's folder (a continuation), else none (a fresh run)."""
-    root = job_root(jobs_dir, job_id)
-    for n in attempts(root):
-        if n < attempt and has_checkpoint(root / f"attempt-{n}"):
-            return root / f"attempt-{n}"
-    if parent_folder is not None and has_checkpoint(parent_folder):
-        return parent_folder
+    else the ``parent`` job's current attempt (a continuation), else none (a fresh run).
+
+    With an object store (``server.objectstore``) the store says which attempts have a
+    checkpoint, and the source's files are pulled into its folder first: the attempt that
+    wrote them may have run on another machine."""
+    candidates = [(job_id, n) for n in (store.attempts(job_id) if store else
+                                        attempts(job_root(jobs_dir, job_id))) if n < attempt]
+    if parent is not None:
+        candidates.append((parent.id, parent.attempts))
+    for source_id, n in candidates:
+        folder = attempt_folder(jobs_dir, source_id, n)
+        if store is None and has_checkpoint(folder):
+            return folder
+        if store is not None and store.has_checkpoint(source_id, n):
+            store.pull_resume(source_id, n, folder)
+            return folder
     return None
 
 
-def _link(src: Path, dst: Path) -> None:
+def link(src: Path, dst: Path) -> None:
     dst.parent.mkdir(parents=True, exist_ok=True)
     try:
         os.link(src, dst)
@@ -87,15 +99,15 @@ def prepare_attempt(folder: Path, source: Path | None) -> None:
     if source is None:
         return
     for p in (source / "checkpoint").iterdir():
-        _link(p, folder / "checkpoint" / p.name)
-    _link(source / "case.json", folder / "case.json")
+        link(p, folder / "checkpoint" / p.name)
+    link(source / "case.json", folder / "case.json")
     frames = json.loads((source / CHECKPOINT).read_text())["frame_index"]
     (folder / "frames").mkdir()
     with contextlib.ExitStack() as stack:
         result = None
         for k in range(frames):
             if frame_file(source, k).is_file():
-                _link(frame_file(source, k), frame_file(folder, k))
+                link(frame_file(source, k), frame_file(folder, k))
                 continue
             if result is None:
                 result = stack.enter_context(h5py.File(source / "result.h5", "r"))

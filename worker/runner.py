@@ -15,6 +15,11 @@ The runner is Celery-free so tests can drive it directly; ``worker.tasks`` wraps
 - *Resume*: an attempt starts from the newest checkpoint of the earlier attempts, or of the
   parent job for a continuation (extend, restart); probe samples already in the stream are not
   published again.
+- *Object store* (``SPH_STORAGE_URL``): the attempt's frames, case and checkpoints go to the
+  store while it runs, and its whole folder before its final status is written, so the API
+  never sees a finished job whose files are not there yet; a resume pulls its source from the
+  store (it may have run on another machine). The local folder is then scratch, removed when
+  the job ends.
 - *Events* go through :class:`worker.publisher.EventPublisher`: a stream outage never stops or
   fails the run.
 - *Cancel*: the engine asks ``should_stop`` between steps; the runner answers from the database's
@@ -27,6 +32,7 @@ from __future__ import annotations
 import datetime as dt
 import logging
 import os
+import shutil
 import socket
 import threading
 import time
@@ -36,7 +42,7 @@ from sqlalchemy import update
 
 from engine.case import case_from_dict
 from engine.run import Abandoned, Callbacks, Simulation
-from server import storage
+from server import objectstore, storage
 from server.db import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, Database, Job, now
 from server.streams import EventStream, probe_counts
 from worker.publisher import EventPublisher
@@ -65,6 +71,8 @@ class JobRunner:
         self._cancelled = False
         self._started = time.monotonic()
         self._timed_out = False
+        self.store = objectstore.from_settings(settings)
+        self.uploads: objectstore.CheckpointUploads | None = None
 
     # Database -------------------------------------------------------------------------------
     def _lease(self) -> dt.datetime:
@@ -112,12 +120,17 @@ class JobRunner:
         if self.events is not None:
             self.events.abandon()
 
-    def _should_stop(self) -> bool:
+    def _check_lease(self) -> None:
+        """Raise Abandoned once the job is lost (taken over, or no renewal for a lease)."""
         t = time.monotonic()
         if t - self._renewed > self.settings.lease_s:
             self._lose(f"no lease renewal for {t - self._renewed:.1f} s")
         if self._lost:
             raise Abandoned(self.job_id)
+
+    def _should_stop(self) -> bool:
+        self._check_lease()
+        t = time.monotonic()
         if t - self._started > self.settings.max_job_seconds:
             self._timed_out = True
             return True
@@ -134,6 +147,8 @@ class JobRunner:
                                n_particles=p.particles):
                 self._lose("the job was taken over")
                 return
+        if self.uploads is not None:
+            self.uploads.offer()
         self.events.append("progress", {
             "time": p.time, "t_end": p.t_end, "steps": p.step, "particles": p.particles,
             "excluded": p.n_excluded, "eta_s": p.eta_s})
@@ -157,27 +172,14 @@ class JobRunner:
         renew = threading.Thread(target=self._renew_lease, daemon=True)
         renew.start()
         folder = storage.attempt_folder(self.settings.jobs_dir, self.job_id, self.attempt)
-        final = {}
         try:
-            parent_folder = storage.current_folder(self.settings.jobs_dir, parent) \
-                if parent else None
-            storage.prepare_attempt(folder, storage.resume_source(
-                self.settings.jobs_dir, self.job_id, self.attempt, parent_folder))
-            status, verdict, message, timings = self._simulate(job, folder)
-            if self._timed_out:
-                status, message = FAILED, (
-                    f"stopped after the server's limit of {self.settings.max_job_seconds:g} s "
-                    f"of run time (SPH_MAX_JOB_SECONDS); partial results kept; {message}")
-            final = {"sim_time": timings.pop("t_reached"), "steps": timings["steps"],
-                     "eta_s": 0.0}
+            status, verdict, message, timings, final = self._attempt(job, parent, folder)
+            storage.keep_one_copy(folder)
+            self._ship(folder)     # while the lease is still renewed: a large upload takes time
         except Abandoned:
             return self._abandoned()
-        except Exception as exc:  # an engine or I/O failure ends the job, it does not hang
-            log.error("job %s failed:\n%s", self.job_id, traceback.format_exc())
-            status, verdict, message, timings = FAILED, "error", f"{type(exc).__name__}: {exc}", {}
         finally:
             self._stop.set()
-        storage.keep_one_copy(folder)
         root = storage.job_root(self.settings.jobs_dir, self.job_id)
         with self.db.session() as s, s.begin():
             owned = not self._lost and self._owned(
@@ -187,20 +189,67 @@ class JobRunner:
         if not owned:
             return self._abandoned()
         storage.remove_other_attempts(root, self.attempt)
+        if self.store is not None:
+            self.store.delete(self.job_id, keep=self.attempt)
+            shutil.rmtree(root, ignore_errors=True)
         self.events.append("status", {"status": status, "verdict": verdict, "message": message})
         self.events.close(self.settings.event_flush_s)
         return status
+
+    def _attempt(self, job, parent, folder):
+        """Prepare the attempt's folder and run it: (status, verdict, message, timings, the
+        final progress). An engine or I/O failure ends the job failed, it does not hang."""
+        try:
+            storage.prepare_attempt(folder, storage.resume_source(
+                self.settings.jobs_dir, self.job_id, self.attempt, parent, self.store))
+            if self.store is not None:
+                self.uploads = objectstore.CheckpointUploads(self.store, folder, self.job_id,
+                                                             self.attempt)
+            status, verdict, message, timings = self._simulate(job, folder)
+        except Abandoned:
+            raise
+        except Exception as exc:
+            log.error("job %s failed:\n%s", self.job_id, traceback.format_exc())
+            return FAILED, "error", f"{type(exc).__name__}: {exc}", {}, {}
+        if self._timed_out:
+            status, message = FAILED, (
+                f"stopped after the server's limit of {self.settings.max_job_seconds:g} s "
+                f"of run time (SPH_MAX_JOB_SECONDS); partial results kept; {message}")
+        final = {"sim_time": timings.pop("t_reached"), "steps": timings["steps"], "eta_s": 0.0}
+        return status, verdict, message, timings, final
+
+    def _ship(self, folder) -> None:
+        """The attempt's folder into the store, as it ends; a store outage is waited out for
+        as long as the job stays this run's."""
+        if self.store is None:
+            return
+        if self.uploads is not None:
+            self.uploads.close()
+        delay = 0.5
+        while True:
+            try:
+                self.store.sync_up(folder, self.job_id, self.attempt)
+                return
+            except Exception as exc:
+                log.warning("job %s: object store unreachable (%s); retrying", self.job_id, exc)
+                self._check_lease()
+                time.sleep(delay)
+                delay = min(2 * delay, 30.0)
 
     def _abandoned(self) -> None:
         """The run lost the job: publish nothing, write nothing; its folder is scratch that
         the owning attempt removes when it ends (or here, if that already happened)."""
         self._lose("abandoned")
+        if self.uploads is not None:
+            self.uploads.close()
         with self.db.session() as s:
             job = s.get(Job, self.job_id)
         if job is None or (job.attempts > self.attempt and job.status not in (QUEUED, RUNNING)):
             storage.remove_other_attempts(
                 storage.job_root(self.settings.jobs_dir, self.job_id),
                 job.attempts if job else -1)
+            if self.store is not None:
+                self.store.delete(self.job_id, keep=job.attempts if job else None)
         return None
 
     def _published_counts(self) -> dict[str, int]:
