@@ -5,8 +5,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 FILES = {
     "result.h5": "application/x-hdf5",
     "report.json": "application/json",
@@ -15,15 +13,10 @@ FILES = {
     "vtk.zip": "application/zip",
 }
 BUILT = {"vtk.zip": "result.h5"}     # built on request from this file
+STORED = [n for n in FILES if n not in BUILT]     # kept in a job's folder
 
 
-def available(folder: Path) -> list[str]:
-    return [n for n in FILES if (folder / BUILT.get(n, n)).is_file()]
-
-
-def resolve(folder: Path, name: str) -> Path | None:
-    """The stored file behind a download name (for a built file, its source), or None
-    (unknown name or not produced yet)."""
-    if name not in FILES or name not in available(folder):
-        return None
-    return folder / BUILT.get(name, name)
+def available(stored) -> list[str]:
+    """The download names there are files for, given the names of the stored ones (a folder's
+    or an object store's listing)."""
+    return [n for n in FILES if BUILT.get(n, n) in stored]

@@ -12,13 +12,14 @@ import json
 import logging
 import shutil
 import time
+from pathlib import Path
 
 from sqlalchemy import func, select, update
 
 from engine.case import CaseError, apply_overrides, case_from_dict
 from engine.geometry import count_particles
 from engine.presets import preset_dict, preset_names
-from server import storage
+from server import objectstore, storage
 from server.db import (CANCELLED, QUEUED, RUNNING, SUCCEEDED, TERMINAL, Database, Job,
                        JobTag, User, WorkerRecord, now)
 from server.estimates import estimate
@@ -89,6 +90,9 @@ class JobService:
     def __init__(self, settings, db: Database, stream, broker):
         self.settings, self.db, self.stream, self.broker = settings, db, stream, broker
         self._retention_at = 0.0
+        self.store = objectstore.from_settings(settings)
+        self.cache = objectstore.ReadCache(self.store, settings.data_dir / "cache" / "jobs") \
+            if self.store else None
 
     # Submission -----------------------------------------------------------------------------
     def live_workers(self) -> list[WorkerRecord]:
@@ -169,7 +173,7 @@ class JobService:
             raise ApiError(409, f"the job is {parent.status}: only a finished job is continued")
         if kind == "restart" and parent.status == SUCCEEDED:
             raise ApiError(409, "the job succeeded: extend it to a later end time instead")
-        folder = storage.current_folder(self.settings.jobs_dir, parent)
+        folder = self.folder(parent)
         if not storage.has_checkpoint(folder):
             raise ApiError(409, "the job has no checkpoint to continue from (it stopped before "
                                 "its first one)")
@@ -193,6 +197,13 @@ class JobService:
         return self._enqueue(user, job, parent.tags)
 
     # Look-ups -------------------------------------------------------------------------------
+    def folder(self, job: Job) -> Path:
+        """The folder to read the job's current attempt from: its job folder, or with an
+        object store this host's synced copy of it."""
+        if self.cache is None:
+            return storage.current_folder(self.settings.jobs_dir, job)
+        return self.cache.folder(job)
+
     def get(self, user: User, job_id: str) -> Job:
         with self.db.session() as s:
             job = s.get(Job, job_id) if len(job_id) <= 36 else None
@@ -252,6 +263,9 @@ class JobService:
 
     def _remove(self, job_id: str) -> None:
         shutil.rmtree(storage.job_root(self.settings.jobs_dir, job_id), ignore_errors=True)
+        if self.store is not None:
+            self.cache.drop(job_id)
+            self.store.delete(job_id)
         self.stream.delete(job_id)
         with self.db.session() as s, s.begin():
             job = s.get(Job, job_id)

@@ -6,12 +6,13 @@ import io
 import json
 import re
 from pathlib import Path
+from urllib.parse import quote
 from typing import Annotated, Literal
 
 import anyio
 import numpy as np
 from fastapi import APIRouter, Header, Query, Request, Response
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, StreamingResponse
 from sse_starlette.sse import EventSourceResponse
 from starlette.background import BackgroundTask
 
@@ -139,7 +140,7 @@ async def job_events(job_id: str, request: Request, services: ServicesDep, user:
 
 
 def _folder(services, job) -> Path:
-    return storage.current_folder(services.settings.jobs_dir, job)
+    return services.jobs.folder(job)
 
 
 def _nulls(values) -> list:
@@ -189,34 +190,53 @@ def job_probes(job_id: str, services: ServicesDep, user: UserDep,
         "Content-Disposition": f'attachment; filename="{job.id}-probes.csv"'})
 
 
+def _stored_sizes(services, job) -> dict[str, int]:
+    """``{name: bytes}`` of the current attempt's files, from the object store or the folder."""
+    if services.jobs.store is not None:
+        return services.jobs.store.sizes(job.id, job.attempts)
+    folder = _folder(services, job)
+    return {n: (folder / n).stat().st_size for n in files.STORED if (folder / n).is_file()}
+
+
+def _attachment(filename: str) -> str:
+    """``Content-Disposition`` as Starlette's FileResponse writes it."""
+    quoted = quote(filename)
+    if quoted != filename:
+        return f"attachment; filename*=utf-8''{quoted}"
+    return f'attachment; filename="{filename}"'
+
+
 @router.get("/jobs/{job_id}/files", response_model=list[FileInfo], responses=ERRORS)
 def job_files(job_id: str, services: ServicesDep, user: UserDep):
     """The job's downloads: result.h5, report.json, probes.csv, case.json, vtk.zip."""
     job = services.jobs.get(user, job_id)
-    folder = _folder(services, job)
-    out = []
-    for name in files.available(folder):
-        path = folder / name
-        out.append({"name": name, "size": None if name in files.BUILT else path.stat().st_size,
-                    "content_type": files.FILES[name],
-                    "url": f"/api/v1/jobs/{job.id}/files/{name}"})
-    return out
+    sizes = _stored_sizes(services, job)
+    return [{"name": name, "size": None if name in files.BUILT else sizes[name],
+             "content_type": files.FILES[name], "url": f"/api/v1/jobs/{job.id}/files/{name}"}
+            for name in files.available(sizes)]
 
 
 @router.get("/jobs/{job_id}/files/{name}", responses=ERRORS)
 def job_file(job_id: str, name: str, services: ServicesDep, user: UserDep):
     """Download one file (``Content-Disposition: attachment``)."""
     job = services.jobs.get(user, job_id)
-    folder = _folder(services, job)
-    path = files.resolve(folder, name)
-    if path is None:
+    sizes = _stored_sizes(services, job)
+    if name not in files.available(sizes):
         raise ApiError(404, f"no file {name!r} for this job")
-    cleanup = None
+    filename = f"{job.name or 'job'}-{job.id[:8]}-{name}"
     if name in files.BUILT:
-        path = storage.build_vtk_zip(folder)
-        cleanup = BackgroundTask(path.unlink)
-    return FileResponse(path, media_type=files.FILES[name], background=cleanup,
-                        filename=f"{job.name or 'job'}-{job.id[:8]}-{name}")
+        path = storage.build_vtk_zip(_folder(services, job))
+        return FileResponse(path, media_type=files.FILES[name], filename=filename,
+                            background=BackgroundTask(path.unlink))
+    if services.jobs.store is not None:   # streamed from the store, never whole in memory
+        try:
+            chunks, size = services.jobs.store.stream(job.id, job.attempts, name)
+        except FileNotFoundError:          # removed since the listing (the job was deleted)
+            raise ApiError(404, f"no file {name!r} for this job") from None
+        return StreamingResponse(chunks, media_type=files.FILES[name], headers={
+            "Content-Disposition": _attachment(filename), "Content-Length": str(size)})
+    return FileResponse(_folder(services, job) / name, media_type=files.FILES[name],
+                        filename=filename)
 
 
 @router.get("/jobs/{job_id}/frames", responses=ERRORS)
