@@ -1,4 +1,5 @@
-# Deployment: Redis (broker + live streams), PostgreSQL (job database), the API, and workers.
+# Deployment: Redis (broker + live streams), PostgreSQL (job database), MinIO (job files), the
+# API, and workers. Workers share no disk with the API: their results and checkpoints go to MinIO.
 #   docker compose -p sph up -d --scale worker-gpu=2     # one GPU worker per GPU
 # Settings are SPH_* environment variables (README: Service configuration).
 
@@ -10,6 +11,11 @@ x-sph-env: &sph-env
   SPH_REDIS_URL: redis://redis:6379/1
   SPH_MAX_PARTICLES: ${SPH_MAX_PARTICLES:-20000000}
   SPH_MAX_ACTIVE_JOBS_PER_USER: ${SPH_MAX_ACTIVE_JOBS_PER_USER:-4}
+  # The bucket is created on first use.
+  SPH_STORAGE_URL: s3://sph-results
+  SPH_S3_ENDPOINT_URL: http://minio:9000
+  SPH_S3_ACCESS_KEY: ${MINIO_ROOT_USER:-sph}
+  SPH_S3_SECRET_KEY: ${MINIO_ROOT_PASSWORD:-sph-minio-secret}
 
 x-worker: &worker
   build:
@@ -19,12 +25,13 @@ x-worker: &worker
   environment:
     <<: *sph-env
   volumes:
-    - jobs-data:/data
-    - kernel-cache:/cache
+    - kernel-cache:/cache       # /data is scratch: a job's files live in MinIO
   depends_on:
     redis:
       condition: service_healthy
     postgres:
+      condition: service_healthy
+    minio:
       condition: service_healthy
   restart: unless-stopped
 
@@ -56,6 +63,23 @@ services:
       retries: 20
     restart: unless-stopped
 
+  minio:
+    image: minio/minio
+    command: ["server", "/data", "--console-address", ":9001"]
+    environment:
+      MINIO_ROOT_USER: ${MINIO_ROOT_USER:-sph}
+      MINIO_ROOT_PASSWORD: ${MINIO_ROOT_PASSWORD:-sph-minio-secret}
+    volumes:
+      - minio-data:/data
+    ports:
+      - "127.0.0.1:9001:9001"   # the MinIO console, on this host only
+    healthcheck:
+      test: ["CMD", "mc", "ready", "local"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    restart: unless-stopped
+
   api:
     build:
       context: .
@@ -64,13 +88,15 @@ services:
     environment:
       <<: *sph-env
     volumes:
-      - jobs-data:/data
+      - api-cache:/data           # its read-through copy of the job files it serves
     ports:
       - "8000:8000"
     depends_on:
       redis:
         condition: service_healthy
       postgres:
+        condition: service_healthy
+      minio:
         condition: service_healthy
     restart: unless-stopped
 
@@ -98,5 +124,6 @@ services:
 volumes:
   redis-data:
   pg-data:
-  jobs-data:
+  minio-data:
+  api-cache:
   kernel-cache:

@@ -3,7 +3,8 @@
 Validated twice: by ``docker-compose config`` (Debian's docker-compose, installed by
 ``.ci/run``) and against the Compose Specification JSON schema that package ships. Then the
 contracts a schema cannot see: every ``SPH_*`` variable is a real setting, every build target
-exists in the Dockerfile, and the GPU worker reserves an NVIDIA device.
+exists in the Dockerfile, the GPU worker reserves an NVIDIA device, and the workers keep job
+files in MinIO, not on a volume shared with the API.
 """
 
 from __future__ import annotations
@@ -67,3 +68,15 @@ def test_services_build_existing_targets_and_the_gpu_worker_reserves_a_gpu():
     devices = services["worker-gpu"]["deploy"]["resources"]["reservations"]["devices"]
     assert devices[0]["driver"] == "nvidia" and "gpu" in devices[0]["capabilities"]
     assert "-Q" in services["worker-gpu"]["command"] and "gpu" in services["worker-gpu"]["command"]
+
+
+def test_workers_share_no_disk_with_the_api_and_store_files_in_minio():
+    compose = _compose()
+    services, env = compose["services"], compose["x-sph-env"]
+    for name in ("worker-gpu", "worker-cpu"):
+        assert services[name]["volumes"] == ["kernel-cache:/cache"], name
+        assert services[name]["depends_on"]["minio"]["condition"] == "service_healthy", name
+    assert env["SPH_STORAGE_URL"].startswith("s3://")
+    assert env["SPH_S3_ENDPOINT_URL"] == "http://minio:9000"
+    assert services["minio"]["command"][:2] == ["server", "/data"]
+    assert "healthcheck" in services["minio"]
