@@ -13,7 +13,7 @@ from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from server.api import catalog, health, jobs, tokens
+from server.api import catalog, health, jobs, studies, tokens
 from server.bodies import BodyGuard
 from server.services import Services, build_services
 from server.jobs import ApiError
@@ -83,7 +83,7 @@ def create_app(settings: Settings | None = None, reaper: bool = True) -> FastAPI
                   description="Weakly-compressible SPH with mDBC walls: submit cases, follow "
                               "probes live, download HDF5/VTK results, compare runs.")
     app.state.services = services
-    for r in (jobs.router, catalog.router, tokens.router, health.router):
+    for r in (jobs.router, studies.router, catalog.router, tokens.router, health.router):
         app.include_router(r, prefix="/api/v1")
     _offline_docs(app)
     app.add_exception_handler(ApiError, _api_error_handler)

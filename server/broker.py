@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from celery import Celery
 
-from worker.app import TASK_NAME, make_celery
+from worker.app import FINISH_TASK, MEMBER_TASK, TASK_NAME, make_celery
 
 
 class Broker:
@@ -30,6 +30,18 @@ class Broker:
         if self._redis is not None:
             self._redis.set(self._marker(job_id), queue)
         self.app.send_task(TASK_NAME, args=[job_id], queue=queue)
+
+    def send_study(self, study_id: str, members: list[tuple[str, str]]) -> None:
+        """A study's ``(job_id, queue)`` members as one chord: a group any number of workers
+        take from, and the study's callback once the last member task has returned."""
+        from celery import chord
+        for job_id, queue in members:
+            if self._redis is not None:
+                self._redis.set(self._marker(job_id), queue)
+        header = [self.app.signature(MEMBER_TASK, args=[job_id], queue=queue)
+                  for job_id, queue in members]
+        chord(header)(self.app.signature(FINISH_TASK, args=[study_id],
+                                         queue=self.settings.cpu_queue))
 
     def message_lost(self, job_id: str) -> bool:
         """True when a Redis broker no longer knows the job was sent (it restarted)."""

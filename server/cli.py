@@ -1,4 +1,5 @@
-"""``sph serve`` (API, web page and one worker on this machine) and ``sph token``.
+"""``sph serve`` (API, web page and one worker on this machine), ``sph token`` and
+``sph study`` (:mod:`server.study_cli`).
 
 ``sph token`` works on the job database of the server it is pointed at: ``--data DIR`` (the
 server's data folder), else ``$SPH_DATABASE_URL`` or ``$SPH_DATA_DIR`` as the server reads them,
@@ -111,6 +112,8 @@ def cmd_token(args) -> int:
 
 
 def register(sub) -> None:
+    from server.study_cli import register as register_study
+    register_study(sub)
     s = sub.add_parser("serve", help="run the service on this machine (API, web, one worker)")
     s.add_argument("--data", help="data folder (default $SPH_DATA_DIR or ./sph-data)")
     s.add_argument("--host", default="127.0.0.1")

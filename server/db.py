@@ -14,6 +14,8 @@ A running job whose worker stops renewing its lease goes back to ``queued`` (``a
 and continues from its last checkpoint on the next worker. A continuation (``extend``,
 ``restart``) is a job of its own whose ``parent_id`` names the job it continues.
 
+A study's members are ordinary jobs with ``study_id`` set (see :class:`Study`).
+
 The schema is created and upgraded by the Alembic migrations in ``server/migrations`` (run by
 :func:`server.migrate.upgrade` whenever a process opens the database), never by ``create_all``.
 """
@@ -96,6 +98,11 @@ class Job(Base):
     changes: Mapped[dict] = mapped_column(JSON, default=dict)     # fields that differ from preset
     estimate: Mapped[dict] = mapped_column(JSON, default=dict)
     storage_bytes: Mapped[int] = mapped_column(BigInteger, default=0)
+    study_id: Mapped[str | None] = mapped_column(ForeignKey("studies.id"), nullable=True,
+                                                 index=True)
+    study_index: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    # A study member's measurement (engine.study.metrics), written by the worker that ran it.
+    metrics: Mapped[dict | None] = mapped_column(JSON, nullable=True)
     tag_rows: Mapped[list["JobTag"]] = relationship(lazy="selectin", order_by="JobTag.tag",
                                                     cascade="all, delete-orphan")
 
@@ -106,6 +113,24 @@ class Job(Base):
     @property
     def tags(self) -> list[str]:
         return [t.tag for t in self.tag_rows]
+
+
+class Study(Base):
+    """Many jobs from one base case (``spec_json``: engine.study.StudySpec). Its state is
+    computed from its members' rows whenever it is read; ``finished_at`` and ``table`` are
+    set when the last member ends (the chord's callback, or whoever sees it first)."""
+    __tablename__ = "studies"
+    id: Mapped[str] = mapped_column(String(36), primary_key=True,
+                                    default=lambda: str(uuid.uuid4()))
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id"), index=True)
+    name: Mapped[str] = mapped_column(String(80), default="")
+    spec_json: Mapped[str] = mapped_column(Text)
+    backend: Mapped[str] = mapped_column(String(8), default="cpu")
+    n_members: Mapped[int] = mapped_column(Integer, default=0)
+    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
+    created_at: Mapped[dt.datetime] = mapped_column(DateTime, default=now, index=True)
+    finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime, nullable=True)
+    table: Mapped[dict | None] = mapped_column(JSON, nullable=True)
 
 
 class JobTag(Base):

@@ -120,13 +120,17 @@ class JobService:
                 self.settings.quota_bytes}
 
     def _admit(self, s, user: User) -> None:
-        """429 over the active-job cap, 409 over the storage quota."""
+        """429 over the active-job cap (a study's members are bounded by the study's own
+        member cap instead), 409 over the storage quota."""
         active = s.scalar(select(func.count()).select_from(Job).where(
-            Job.user_id == user.id, Job.status.in_((QUEUED, RUNNING))))
+            Job.user_id == user.id, Job.status.in_((QUEUED, RUNNING)), Job.study_id.is_(None)))
         if active >= self.settings.max_active_jobs_per_user:
             raise ApiError(429, f"you have {active} queued or running jobs, the limit is "
                                 f"{self.settings.max_active_jobs_per_user}: wait for one to "
                                 "finish or cancel one")
+        self.check_quota(user)
+
+    def check_quota(self, user: User) -> None:
         use = self.usage(user)
         if use["used_bytes"] >= use["quota_bytes"]:
             raise ApiError(409, f"storage quota reached: your jobs keep {use['used_bytes']:,} "
@@ -255,8 +259,11 @@ class JobService:
                                                   "message": "cancelled before it started"})
         return self.get(user, job_id)
 
-    def delete(self, user: User, job_id: str) -> None:
+    def delete(self, user: User, job_id: str, with_study: bool = False) -> None:
         job = self.get(user, job_id)
+        if job.study_id is not None and not with_study:
+            raise ApiError(409, f"the job is a member of study {job.study_id}: delete the "
+                                "study (DELETE /api/v1/studies/{id}) to delete its members")
         if job.status not in TERMINAL:
             raise ApiError(409, f"the job is {job.status}: cancel it first")
         self._remove(job_id)
@@ -334,7 +341,7 @@ def job_public(job: Job, base: str = "/api/v1", queue_position: int | None = Non
             "attempts": job.attempts, "tags": job.tags, "changes": job.changes or {},
             "parent_id": job.parent_id, "continuation": job.continuation,
             "estimate": job.estimate or None, "queue_position": queue_position,
-            "storage_bytes": job.storage_bytes or 0,
+            "storage_bytes": job.storage_bytes or 0, "study_id": job.study_id,
             "links": {"self": me, "events": f"{me}/events", "files": f"{me}/files",
                       "probes": f"{me}/probes", "cancel": f"{me}/cancel",
                       "extend": f"{me}/extend", "restart": f"{me}/restart",

@@ -116,6 +116,7 @@ class JobPublic(BaseModel):
     estimate: Estimate | None = Field(description="Run-time estimate made at submission.")
     queue_position: int | None = Field(description="Place in its queue while queued (1: next).")
     storage_bytes: int = Field(description="Bytes its files keep on the server.")
+    study_id: str | None = Field(None, description="The study this job is a member of.")
     links: JobLinks
 
 
@@ -207,3 +208,85 @@ class UserUpdate(Strict):
     is_admin: bool = False
     quota_bytes: int | None = Field(None, gt=0, le=2**60, description="Storage quota [bytes]; "
                                                                       "null: the default.")
+
+
+# Studies ------------------------------------------------------------------------------------
+class StudyColumn(BaseModel):
+    key: str
+    label: str
+    unit: str
+
+
+class StudyRow(BaseModel):
+    index: int
+    label: str
+    values: dict[str, Any] = Field(description="The swept fields' values of this member.")
+    job_id: str
+    status: str
+    verdict: str | None
+    message: str
+    particles: int | None
+    steps: int | None
+    device: str | None
+    wall_time_s: float | None = Field(description="The member's whole run, compilation "
+                                                  "included [s].")
+    run_time_s: float | None = Field(description="Its time stepping: the cost the plot uses "
+                                                 "[s].")
+    dp: float | None
+    errors: dict[str, float | None] = Field(description="Error per column (see columns).")
+    pareto: list[str] = Field(description="Columns on whose error-cost Pareto front it is.")
+    metric_error: str | None = Field(description="Why the member could not be measured.")
+    finest: bool | None = None
+    order: float | None = Field(None, description="Convergence: the observed order of its "
+                                                  "group.")
+
+
+class StudyTable(BaseModel):
+    name: str
+    metric: str
+    fields: list[str]
+    columns: list[StudyColumn]
+    rows: list[StudyRow]
+
+
+class StudyCounts(BaseModel):
+    total: int
+    queued: int
+    running: int
+    succeeded: int
+    failed: int
+    cancelled: int
+
+
+class StudyMember(BaseModel):
+    index: int
+    job_id: str
+    status: str
+    link: str
+
+
+class StudyLinks(BaseModel):
+    self: str
+    plot: str
+    cancel: str
+
+
+class StudyPublic(BaseModel):
+    id: str
+    name: str
+    status: Literal["queued", "running", "completed", "partial", "failed", "cancelled"]
+    backend: str
+    created_at: dt.datetime
+    finished_at: dt.datetime | None
+    counts: StudyCounts
+    spec: dict[str, Any] = Field(description="The study as submitted (defaults filled in).")
+    table: StudyTable
+    members: list[StudyMember]
+    links: StudyLinks
+
+
+class StudiesPublic(BaseModel):
+    data: list[StudyPublic]
+    count: int
+    limit: int
+    offset: int

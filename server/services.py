@@ -1,5 +1,5 @@
 """The services one process of the deployment uses: job database, event stream, broker and
-the job service over them. The API builds them at start-up, each worker once."""
+the job and study services over them. The API builds them at start-up, each worker once."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from server.broker import Broker
 from server.db import Database
 from server.jobs import JobService
 from server.settings import Settings
+from server.studies import StudyService
 from server.streams import make_stream
 
 
@@ -19,6 +20,7 @@ class Services:
     stream: object
     broker: Broker
     jobs: JobService
+    studies: StudyService
 
 
 def build_services(settings: Settings, celery_app=None) -> Services:
@@ -26,4 +28,6 @@ def build_services(settings: Settings, celery_app=None) -> Services:
     db = Database(settings.db_url)
     stream = make_stream(settings, db)
     broker = Broker(settings, celery_app)
-    return Services(settings, db, stream, broker, JobService(settings, db, stream, broker))
+    jobs = JobService(settings, db, stream, broker)
+    return Services(settings, db, stream, broker, jobs,
+                    StudyService(settings, db, jobs, broker))

@@ -52,6 +52,13 @@ class Settings(BaseSettings):
     retention_days: float | None = Field(None, gt=0, description="Finished jobs older than this "
                                                                  "are deleted with their files "
                                                                  "[days]; default: kept.")
+    max_study_members: int = Field(1000, gt=0, description="Most member jobs one study may "
+                                   "have (the sweep's combinations); a larger one is refused.")
+    result_backend_url: str | None = Field(None, description="Celery result backend, which "
+                                           "only a study's chord uses (its members' "
+                                           "completions); default: the Redis of "
+                                           "SPH_BROKER_URL when that is Redis, else SQLite in "
+                                           "data_dir/results.db.")
     cpu_queue: str = Field("cpu", description="Celery queue of CPU workers.")
     gpu_queue: str = Field("gpu", description="Celery queue of GPU workers.")
     cpu_threads: int | None = Field(None, description="Numba threads for CPU jobs.")
@@ -101,6 +108,14 @@ class Settings(BaseSettings):
     def celery_broker(self) -> str:
         return self.broker_url or \
             f"sphsqlite+sqlite:///{(self.data_dir / 'broker.db').resolve()}"
+
+    @property
+    def celery_results(self) -> str:
+        if self.result_backend_url:
+            return self.result_backend_url
+        if self.celery_broker.startswith(("redis://", "rediss://")):
+            return self.celery_broker
+        return f"db+sqlite:///{(self.data_dir / 'results.db').resolve()}"
 
     @property
     def jobs_dir(self) -> Path:

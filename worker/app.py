@@ -5,7 +5,9 @@
   lost (``task_reject_on_worker_lost``);
 - a visibility timeout longer than the longest allowed job, so Redis never hands a running job
   out twice; the database lease (``worker.runner``) additionally makes every run claim its job;
-- no result backend: the job database holds the outcome.
+- results are ignored (the job database holds the outcome) except a study member's: a study's
+  chord counts its members' completions in the result backend (Redis in a deployment, SQLite
+  in the embedded default) to call its callback once, when the last one ends.
 
 Start a worker with ``celery -A worker.app worker -Q cpu`` (or ``-Q gpu`` with
 ``CUDA_VISIBLE_DEVICES`` set per GPU); CUDA is initialised only inside the task, in the process
@@ -22,6 +24,8 @@ from worker import sqlite_transport
 sqlite_transport.register()
 
 TASK_NAME = "sph.run_job"
+MEMBER_TASK = "sph.run_study_member"
+FINISH_TASK = "sph.finish_study"
 
 
 def make_celery(settings: Settings) -> Celery:
@@ -34,7 +38,9 @@ def make_celery(settings: Settings) -> Celery:
         task_reject_on_worker_lost=True,
         worker_prefetch_multiplier=1,
         task_ignore_result=True,
-        result_backend=None,
+        result_backend=settings.celery_results,
+        result_expires=7 * 24 * 3600,
+        result_extended=False,
         broker_transport_options=transport,
         broker_connection_retry_on_startup=True,
         broker_connection_max_retries=None,

@@ -46,6 +46,7 @@ from server import objectstore, storage
 from server.db import CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, Database, Job, now
 from server.streams import EventStream, probe_counts
 from worker.publisher import EventPublisher
+from worker.study_member import measure_member
 
 log = logging.getLogger("sph.worker")
 
@@ -175,6 +176,8 @@ class JobRunner:
         try:
             status, verdict, message, timings, final = self._attempt(job, parent, folder)
             storage.keep_one_copy(folder)
+            if job.study_id is not None:   # measured here, where the files are, with the outcome
+                final["metrics"] = measure_member(self.db, job, folder, status == SUCCEEDED)
             self._ship(folder)     # while the lease is still renewed: a large upload takes time
         except Abandoned:
             return self._abandoned()

@@ -1,0 +1,177 @@
+"""Studies with real processes (redis-server, the API under uvicorn, Celery workers) and the
+API's refusals in-process: members fanned out by a chord and measured where they ran, a worker
+killed mid-study, a diverging member, bad studies."""
+
+from __future__ import annotations
+
+import struct
+import time
+
+import pytest
+
+from tests.service.harness import wait_until
+from tests.service.helpers import A, wait_status
+
+TERMINAL = {"completed", "partial", "failed", "cancelled"}
+
+
+def dam_break_study(dps, methods=("dbc", "mdbc"), t_end=0.1, **extra) -> dict:
+    """A 2D dam break at a few coarse dp (seconds each on one thread), measured against
+    Martin & Moyce."""
+    return {"name": "dam break front", "backend": "cpu",
+            "base": {"preset": "dam_break_2d", "overrides": {"time": {
+                "end": t_end, "probe_interval": 0.004, "output_interval": 0.02}}},
+            "sweep": {"fields": {"resolution.dp": list(dps), "physics.boundary": list(methods),
+                                 **extra}},
+            "metric": {"kind": "dam_break_front"}}
+
+
+def wait_study(c, study_id, timeout=600) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        s = c.get(f"/studies/{study_id}").json()
+        if s["status"] in TERMINAL:
+            return s
+        time.sleep(0.5)
+    raise TimeoutError(f"study {study_id} not finished after {timeout} s: {s['counts']}")
+
+
+def png_size(data: bytes) -> tuple[int, int]:
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_a_study_runs_each_member_once_on_three_workers_and_gives_its_table_and_plot(
+        redis_service):
+    svc = redis_service
+    for _ in range(3):
+        svc.start_worker()
+    with svc.client() as c:
+        r = c.post("/studies", json=dam_break_study([A / 6, A / 8, A / 10]))
+        assert r.status_code == 201, r.text
+        study = wait_study(c, r.json()["id"])
+        assert study["status"] == "completed", study
+        rows = study["table"]["rows"]
+        assert sorted(r["index"] for r in rows) == list(range(6))
+        jobs = [c.get(f"/jobs/{r['job_id']}").json() for r in rows]
+        assert all(j["status"] == "succeeded" and j["attempts"] == 1 for j in jobs)
+        assert all(j["study_id"] == study["id"] for j in jobs)
+        # Each member was measured from its own files: the front's error is an independent
+        # reading of result.h5 per member, so finer runs are not copies of coarser ones.
+        for r in rows:
+            assert r["steps"] > 0 and r["run_time_s"] > 0 and r["particles"] > 0
+            assert 0 <= r["errors"]["front_mean"] <= r["errors"]["front_max"] < 1
+        assert len({r["errors"]["front_max"] for r in rows}) == 6
+        assert any(r["pareto"] for r in rows)
+        w, h = png_size(c.get(f"/studies/{study['id']}/plot.png").content)
+        assert w > 300 and h > 200
+        result = c.get(f"/jobs/{rows[0]['job_id']}/files/result.h5")
+        assert result.status_code == 200 and result.content[:8] == b"\x89HDF\r\n\x1a\n"
+        # The chord's callback (or the last member's worker) stored the final table.
+        wait_until(lambda: c.get(f"/studies/{study['id']}").json()["finished_at"], 30,
+                   what="the study's finish")
+    # Every member went out as a chord task, ran once, and the workers shared them.
+    done_by = [sum("sph.run_study_member[" in line and "succeeded in" in line
+                   for line in (svc.folder / f"worker{n}.log").read_text().splitlines())
+               for n in range(3)]
+    assert sum(done_by) == 6 and sum(k > 0 for k in done_by) >= 2, done_by
+
+
+def test_a_worker_killed_mid_study_loses_nothing_and_duplicates_nothing(redis_service):
+    svc = redis_service
+    first = svc.start_worker()
+    with svc.client() as c:
+        study = c.post("/studies", json=dam_break_study([A / 10], ("dbc", "mdbc"),
+                                                          t_end=1.0)).json()
+        member = study["members"][0]["job_id"]
+        wait_status(c, member, {"running"}, 120)
+        wait_until(lambda: c.get(f"/jobs/{member}").json()["progress"]["time"] > 0.2, 120,
+                   what="a checkpoint's worth of progress")
+        svc.kill_worker(first)
+        svc.start_worker()
+        done = wait_study(c, study["id"])
+        assert done["status"] == "completed", done
+        rows = done["table"]["rows"]
+        assert sorted(r["index"] for r in rows) == [0, 1]
+        assert len({r["job_id"] for r in rows}) == 2
+        killed = c.get(f"/jobs/{member}").json()
+        assert killed["status"] == "succeeded" and killed["attempts"] == 2
+        assert killed["timings"]["resumed_from_step"] > 0      # from its checkpoint
+        all_jobs = c.get("/jobs", params={"limit": 200}).json()["data"]
+        assert sum(j["study_id"] == study["id"] for j in all_jobs) == 2
+        wait_until(lambda: c.get(f"/studies/{study['id']}").json()["finished_at"], 30,
+                   what="the study's finish without its chord")
+
+
+def test_a_diverging_member_makes_the_study_partial_with_its_verdict(redis_service):
+    svc = redis_service
+    svc.start_worker()
+    with svc.client() as c:
+        # A time-step floor of 0.5 h/c0 is crossed at the first step: the guard stops that run.
+        body = dam_break_study([A / 8], ("mdbc",), **{"guards.dt_floor_factor": [0.01, 0.5]})
+        done = wait_study(c, c.post("/studies", json=body).json()["id"])
+        assert done["status"] == "partial"
+        ok, bad = done["table"]["rows"]
+        assert ok["status"] == "succeeded" and ok["errors"]["front_mean"] is not None
+        assert bad["status"] == "failed" and bad["verdict"] == "diverged"
+        assert "fell below its floor" in bad["message"] and bad["errors"] == {}
+        assert done["counts"] == {"total": 2, "queued": 0, "running": 0, "succeeded": 1,
+                                  "failed": 1, "cancelled": 0}
+
+
+# The API's refusals, in-process: nothing is queued when any member cannot run -------------
+def _jobs(api):
+    return api.get("/api/v1/jobs", headers=api.alice).json()["count"]
+
+
+@pytest.mark.parametrize("sweep, field, words", [
+    ({"resolution.dpp": [0.01]}, "sweep.fields.resolution.dpp", "not a field"),
+    ({}, "sweep.fields", "at least one field"),
+    ({"resolution.dp": []}, "sweep.fields", "has no values"),
+    ({"resolution.dp": [0.01, -0.01]}, "members[1].resolution.dp", "greater than 0"),
+    ({"resolution.dp": [0.002, 0.0001]}, "members[1].resolution.dp", "more than the maximum"),
+])
+def test_a_bad_study_is_refused_naming_the_field_and_queues_nothing(api, sweep, field, words):
+    body = dam_break_study([A / 8])
+    body["sweep"] = {"fields": sweep}
+    r = api.post("/api/v1/studies", json=body, headers=api.alice)
+    assert r.status_code == 422, r.text
+    errors = r.json()["detail"]
+    assert any(e["field"].endswith(field) and words in e["message"] for e in errors), errors
+    assert _jobs(api) == 0
+
+
+def test_a_study_over_the_member_cap_is_refused_before_expanding(api):
+    api.services.settings.max_study_members = 1000
+    body = dam_break_study([A / 8] * 100, ["mdbc"] * 100)     # 10,000 combinations
+    r = api.post("/api/v1/studies", json=body, headers=api.alice)
+    assert r.status_code == 422
+    assert "10,000 members; the limit is 1,000" in r.json()["detail"][0]["message"]
+    assert _jobs(api) == 0
+
+
+def test_zip_needs_equal_lengths_and_a_metric_kind_must_be_known(api):
+    body = dam_break_study([A / 6, A / 8, A / 10])
+    body["sweep"]["mode"] = "zip"
+    r = api.post("/api/v1/studies", json=body, headers=api.alice)
+    assert r.status_code == 422 and "same number of values" in r.text
+    body = dam_break_study([A / 8])
+    body["metric"] = {"kind": "beauty"}
+    assert api.post("/api/v1/studies", json=body, headers=api.alice).status_code == 422
+
+
+def test_studies_are_private_and_members_bypass_the_job_cap_not_the_quota(api):
+    # alice's cap is 2 queued or running jobs; a 4-member study is bounded by the member cap.
+    r = api.post("/api/v1/studies", json=dam_break_study([A / 8, A / 10]), headers=api.alice)
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    assert r.json()["counts"]["queued"] == 4
+    assert api.get(f"/api/v1/studies/{sid}", headers=api.bob).status_code == 404
+    assert api.get(f"/api/v1/studies/{sid}/plot.png", headers=api.bob).status_code == 404
+    member = r.json()["members"][0]["job_id"]
+    assert api.delete(f"/api/v1/jobs/{member}", headers=api.alice).status_code == 409
+    assert api.delete(f"/api/v1/studies/{sid}", headers=api.alice).status_code == 409
+    cancelled = api.post(f"/api/v1/studies/{sid}/cancel", headers=api.alice).json()
+    assert cancelled["status"] == "cancelled" and cancelled["counts"]["cancelled"] == 4
+    assert api.delete(f"/api/v1/studies/{sid}", headers=api.alice).status_code == 204
+    assert _jobs(api) == 0
