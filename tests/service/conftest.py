@@ -1,4 +1,5 @@
-"""Fixtures that start real processes: redis-server, PostgreSQL databases, the API, workers."""
+"""Fixtures that start real processes: redis-server, PostgreSQL databases, an S3 server, the
+API, workers."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import os
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.service.harness import PostgresCluster, RedisServer, make_service
+from tests.service.harness import MotoServer, PostgresCluster, RedisServer, make_service
 
 
 @pytest.fixture
@@ -35,6 +36,15 @@ def redis_server(tmp_path):
     r.start()
     yield r
     r.stop()
+
+
+@pytest.fixture
+def s3_server(tmp_path):
+    """An empty S3-compatible store (moto's server); its ``url`` is the endpoint."""
+    m = MotoServer(tmp_path)
+    m.start()
+    yield m
+    m.stop()
 
 
 @pytest.fixture

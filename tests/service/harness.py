@@ -1,4 +1,5 @@
-"""Process harness: a private redis-server, the API under uvicorn, Celery workers.
+"""Process harness: a private redis-server, PostgreSQL cluster and S3 server (moto), the API
+under uvicorn, Celery workers.
 
 Used by the service tests' fixtures (``conftest.py``) and by ``bench/service_latency.py``.
 """
@@ -77,6 +78,40 @@ class RedisServer:
             s.sendall(b"SHUTDOWN NOSAVE\r\n")
         self.proc.wait(20)
         self.proc = None
+
+
+class MotoServer:
+    """moto's standalone S3 server on a free port, in memory (each start is an empty store)."""
+
+    def __init__(self, folder: Path):
+        self.folder, self.port, self.proc = folder, free_port(), None
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "moto.server", "-p", str(self.port), "-H", "127.0.0.1"],
+            stdout=open(self.folder / "moto.log", "ab"), stderr=subprocess.STDOUT)
+
+        def up():
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"moto.server exited with {self.proc.returncode}")
+            try:
+                return httpx.get(self.url + "/moto-api/", timeout=1).status_code == 200
+            except httpx.HTTPError:
+                return False
+        wait_until(up, 30, what="moto.server")
+
+    def stop(self):
+        if self.proc is not None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+            self.proc = None
 
 
 class PostgresCluster:
@@ -166,13 +201,15 @@ class Service:
                 return False
         wait_until(healthy, 60, what="the API")
 
-    def start_worker(self, queues="cpu") -> subprocess.Popen:
+    def start_worker(self, queues="cpu", env: dict | None = None) -> subprocess.Popen:
+        """A worker process; ``env`` adds or overrides variables (its own ``SPH_DATA_DIR``
+        makes it a worker on another machine, sharing no disk)."""
         n = len(self.workers)
         cmd = [sys.executable, "-m", "celery", "-A", "worker.app", "worker", "-Q", queues,
                "--pool", "solo", "-n", f"w{n}@%h", "--loglevel", "INFO",
                "--without-gossip", "--without-mingle", "--without-heartbeat"]
-        p = subprocess.Popen(cmd, cwd=ROOT, env=self.env, stdout=self._log(f"worker{n}"),
-                             stderr=subprocess.STDOUT)
+        p = subprocess.Popen(cmd, cwd=ROOT, env={**self.env, **(env or {})},
+                             stdout=self._log(f"worker{n}"), stderr=subprocess.STDOUT)
         self.workers.append(p)
         return p
 
