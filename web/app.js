@@ -131,15 +131,20 @@ $("#token-form").addEventListener("submit", () => {
 $("#token-button").addEventListener("click", () => askToken());
 
 /* ------------------------------------------------------------ routing ---- */
+/* View name -> show(arg); each view is the section #view-<name>. Other scripts (studies.js) add
+   theirs; NAV_OF names the nav entry lit for a view that has none of its own. */
+const VIEWS = { submit: () => showSubmit(), jobs: () => showJobs(), job: arg => showJob(arg),
+  compare: () => showCompare(), tokens: () => showTokens() };
+const NAV_OF = {};
 let leaveView = () => {};
 function route() {
   leaveView(); leaveView = () => {};
   const [, name = "submit", arg] = location.hash.match(/^#\/(\w+)\/?([\w-]*)/) || [];
-  const view = { submit: "submit", jobs: "jobs", job: "job", compare: "compare", tokens: "tokens" }[name] || "submit";
+  const view = Object.hasOwn(VIEWS, name) ? name : "submit";
   document.querySelectorAll(".view").forEach(v => { v.hidden = v.id !== `view-${view}`; });
-  document.querySelectorAll("[data-nav]").forEach(a => a.classList.toggle("on", a.dataset.nav === view));
+  document.querySelectorAll("[data-nav]").forEach(a => a.classList.toggle("on", a.dataset.nav === (NAV_OF[view] || view)));
   if (!token()) { askToken(); return; }
-  ({ submit: showSubmit, jobs: showJobs, job: () => showJob(arg), compare: showCompare, tokens: showTokens })[view]();
+  VIEWS[view](arg);
 }
 window.addEventListener("hashchange", route);
 
@@ -885,4 +890,5 @@ $("#token-create").addEventListener("submit", async ev => {
   } catch (e) { reportError(e); }
 });
 
-route();
+/* Once every script has registered its views (studies.js runs after this file). */
+document.addEventListener("DOMContentLoaded", route);
