@@ -127,3 +127,44 @@ def test_the_study_command_runs_members_side_by_side_and_writes_table_and_plot(t
         assert row["errors"]["peak_time"] < 0.02 and row["errors"]["rms"] < A
     assert (out / "study.png").read_bytes()[:4] == b"\x89PNG"
     assert "resolution.dp" in (out / "study.csv").read_text().splitlines()[0]
+
+
+def _result_with_series(folder, series: dict[str, tuple], types: dict[str, str]):
+    """A ``result.h5`` holding only the given probe series (what the metrics read)."""
+    from engine.io_hdf5 import assemble_result
+    folder.mkdir(parents=True, exist_ok=True)
+    probes = [{"name": n, "type": types[n], "units": "m" if n.startswith("H") else "Pa",
+               "definition": {}, "status_codes": {}, "time": t, "value": v,
+               "status": np.zeros(len(t))} for n, (t, v) in series.items()]
+    assemble_result(folder / "result.h5", {}, [], probes, {}, None)
+
+
+@pytest.mark.parametrize("kind, reference, probes", [
+    ("spheric2", "spheric_test2", ("P2", "P5", "H2", "H4")),
+    ("spheric10_sensor1", "spheric_test10", ("sensor1",)),
+])
+def test_a_run_that_reads_the_experiment_plus_an_offset_scores_that_offset(
+        tmp_path, kind, reference, probes):
+    # The shipped experiment itself, shifted by delta: the moving mean shifts by delta, so the
+    # RMS difference is delta (to rounding), the peaks fall at the same times, and each peak
+    # is off by delta / its experimental value.
+    from engine.refdata import REFERENCES
+    from engine.study.metrics import measure
+    delta = {"P2": 50.0, "P5": 50.0, "H2": 0.01, "H4": 0.01, "sensor1": 50.0}
+    ref = REFERENCES[reference]
+    series = {p: (lambda t, v: (t, v + delta[p]))(*ref.load(p)) for p in probes}
+    _result_with_series(tmp_path, series, {p: "pressure" for p in probes})
+    metric = StudySpec.model_validate({"base": {"preset": "dam_break_2d"}, "sweep": {
+        "fields": {"resolution.dp": [0.01]}}, "metric": {"kind": kind}}).metric
+    got = measure(metric, tmp_path)
+    if kind == "spheric2":
+        for p in probes:
+            assert got[f"{p}_rms"] == pytest.approx(delta[p], rel=1e-9)
+    else:
+        from engine.analysis import moving_mean
+        from engine.comparison import peaks
+        t, v = ref.load("sensor1")
+        found = peaks(t, moving_mean(t, v, 0.005), 0.5)
+        assert got["rms"] == pytest.approx(50.0, rel=1e-9)
+        assert got["peak_time"] == 0.0
+        assert got["peak_value"] == pytest.approx(50.0 / min(p for _, p in found), rel=1e-9)

@@ -1,6 +1,10 @@
-"""Studies with real processes (redis-server, the API under uvicorn, Celery workers) and the
-API's refusals in-process: members fanned out by a chord and measured where they ran, a worker
-killed mid-study, a diverging member, bad studies."""
+"""Studies with real processes and the API's refusals in-process.
+
+As deployed on several machines: redis-server (broker, the chord's result backend, event
+streams), PostgreSQL, an S3 server (moto) for the job files, the API under uvicorn, and Celery
+workers that share no disk with the API or each other (each its own ``SPH_DATA_DIR``): the
+members fanned out by a chord and measured where they ran, a worker killed mid-study. On one
+machine (Redis, SQLite, one folder): a diverging member. In-process: bad studies."""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ import time
 
 import pytest
 
-from tests.service.harness import wait_until
+from tests.service.harness import make_service, wait_until
 from tests.service.helpers import A, wait_status
 
 TERMINAL = {"completed", "partial", "failed", "cancelled"}
@@ -41,11 +45,25 @@ def png_size(data: bytes) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
-def test_a_study_runs_each_member_once_on_three_workers_and_gives_its_table_and_plot(
-        redis_service):
-    svc = redis_service
-    for _ in range(3):
-        svc.start_worker()
+@pytest.fixture
+def machines(tmp_path, redis_server, s3_server, postgres_url):
+    """The API with Redis, PostgreSQL and the object store; ``svc.start_worker(env=
+    machine(name))`` starts a worker with its own data folder, as on another machine."""
+    svc = make_service(tmp_path, redis_server.url, postgres_url,
+                       SPH_STORAGE_URL="s3://sph-results/studies",
+                       SPH_S3_ENDPOINT_URL=s3_server.url, SPH_S3_ACCESS_KEY="test",
+                       SPH_S3_SECRET_KEY="test")
+    svc.machine = lambda name: {"SPH_DATA_DIR": str(tmp_path / f"machine-{name}")}
+    svc.start_api()
+    yield svc
+    svc.stop()
+
+
+def test_a_study_runs_each_member_once_on_three_machines_and_gives_its_table_and_plot(
+        machines):
+    svc = machines
+    for name in "abc":
+        svc.start_worker(env=svc.machine(name))
     with svc.client() as c:
         r = c.post("/studies", json=dam_break_study([A / 6, A / 8, A / 10]))
         assert r.status_code == 201, r.text
@@ -65,8 +83,10 @@ def test_a_study_runs_each_member_once_on_three_workers_and_gives_its_table_and_
         assert any(r["pareto"] for r in rows)
         w, h = png_size(c.get(f"/studies/{study['id']}/plot.png").content)
         assert w > 300 and h > 200
-        result = c.get(f"/jobs/{rows[0]['job_id']}/files/result.h5")
-        assert result.status_code == 200 and result.content[:8] == b"\x89HDF\r\n\x1a\n"
+        for r in rows:      # each member's files come through the API from the store
+            result = c.get(f"/jobs/{r['job_id']}/files/result.h5")
+            assert result.status_code == 200 and result.content[:8] == b"\x89HDF\r\n\x1a\n"
+        assert not list((svc.folder / "data" / "jobs").rglob("result.h5"))  # no shared disk
         # The chord's callback (or the last member's worker) stored the final table.
         wait_until(lambda: c.get(f"/studies/{study['id']}").json()["finished_at"], 30,
                    what="the study's finish")
@@ -77,9 +97,9 @@ def test_a_study_runs_each_member_once_on_three_workers_and_gives_its_table_and_
     assert sum(done_by) == 6 and sum(k > 0 for k in done_by) >= 2, done_by
 
 
-def test_a_worker_killed_mid_study_loses_nothing_and_duplicates_nothing(redis_service):
-    svc = redis_service
-    first = svc.start_worker()
+def test_a_worker_killed_mid_study_loses_nothing_and_duplicates_nothing(machines):
+    svc = machines
+    first = svc.start_worker(env=svc.machine("a"))
     with svc.client() as c:
         study = c.post("/studies", json=dam_break_study([A / 10], ("dbc", "mdbc"),
                                                           t_end=1.0)).json()
@@ -88,7 +108,7 @@ def test_a_worker_killed_mid_study_loses_nothing_and_duplicates_nothing(redis_se
         wait_until(lambda: c.get(f"/jobs/{member}").json()["progress"]["time"] > 0.2, 120,
                    what="a checkpoint's worth of progress")
         svc.kill_worker(first)
-        svc.start_worker()
+        svc.start_worker(env=svc.machine("b"))      # resumes from the stored checkpoint
         done = wait_study(c, study["id"])
         assert done["status"] == "completed", done
         rows = done["table"]["rows"]
@@ -103,20 +123,34 @@ def test_a_worker_killed_mid_study_loses_nothing_and_duplicates_nothing(redis_se
                    what="the study's finish without its chord")
 
 
-def test_a_diverging_member_makes_the_study_partial_with_its_verdict(redis_service):
+def test_a_diverging_member_makes_the_study_partial_with_its_verdict(redis_service, tmp_path,
+                                                                    capsys):
+    """Submitted and followed by ``sph study FILE --service URL --token T``."""
+    import json
+
+    from engine.cli import main
     svc = redis_service
     svc.start_worker()
+    # A time-step floor of 0.5 h/c0 is crossed at the first step: the guard stops that run.
+    body = dam_break_study([A / 8], ("mdbc",), **{"guards.dt_floor_factor": [0.01, 0.5]})
+    (tmp_path / "study.json").write_text(json.dumps(body))
+    out = tmp_path / "out"
+    code = main(["study", str(tmp_path / "study.json"), "--service", svc.url, "--token",
+                 svc.token, "--out", str(out), "--poll", "0.5"])
+    assert code == 1                                   # not every member measured
+    printed = capsys.readouterr().out
+    assert "fell below its floor" in printed and "partial" in printed
+    table = json.loads((out / "study.json").read_text())
     with svc.client() as c:
-        # A time-step floor of 0.5 h/c0 is crossed at the first step: the guard stops that run.
-        body = dam_break_study([A / 8], ("mdbc",), **{"guards.dt_floor_factor": [0.01, 0.5]})
-        done = wait_study(c, c.post("/studies", json=body).json()["id"])
-        assert done["status"] == "partial"
-        ok, bad = done["table"]["rows"]
-        assert ok["status"] == "succeeded" and ok["errors"]["front_mean"] is not None
-        assert bad["status"] == "failed" and bad["verdict"] == "diverged"
-        assert "fell below its floor" in bad["message"] and bad["errors"] == {}
-        assert done["counts"] == {"total": 2, "queued": 0, "running": 0, "succeeded": 1,
-                                  "failed": 1, "cancelled": 0}
+        done = c.get(f"/studies/{table['id']}").json()
+    assert done["status"] == table["status"] == "partial"
+    ok, bad = done["table"]["rows"]
+    assert ok["status"] == "succeeded" and ok["errors"]["front_mean"] is not None
+    assert bad["status"] == "failed" and bad["verdict"] == "diverged"
+    assert "fell below its floor" in bad["message"] and bad["errors"] == {}
+    assert done["counts"] == {"total": 2, "queued": 0, "running": 0, "succeeded": 1,
+                              "failed": 1, "cancelled": 0}
+    assert png_size((out / "study.png").read_bytes())[0] > 300
 
 
 # The API's refusals, in-process: nothing is queued when any member cannot run -------------
