@@ -26,7 +26,6 @@ import os
 import shutil
 import tempfile
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -62,6 +61,9 @@ def _files(folder: Path) -> list[str]:
 
 
 class ObjectStore:
+    """One bucket (and key prefix) of job files. Its methods may be called from several
+    threads at once (boto3's clients allow it)."""
+
     def __init__(self, url: str, endpoint_url: str | None = None, access_key: str | None = None,
                  secret_key: str | None = None, region: str = "us-east-1"):
         parts = urlsplit(url)
@@ -352,8 +354,9 @@ class ReadCache:
             held = state.get("held", {}) if state.get("attempt") == job.attempts else {}
             held = self.store.mirror(job.id, job.attempts, folder, held)
             storage.remove_other_attempts(folder.parent, job.attempts)
-            marker.write_text(json.dumps({"stamp": stamp, "attempt": job.attempts,
-                                          "held": held}))
+            tmp = marker.with_suffix(".tmp")     # a crash never leaves half a marker
+            tmp.write_text(json.dumps({"stamp": stamp, "attempt": job.attempts, "held": held}))
+            os.replace(tmp, marker)
         return folder
 
     def drop(self, job_id: str) -> None:

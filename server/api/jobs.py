@@ -6,8 +6,8 @@ import io
 import json
 import re
 from pathlib import Path
-from urllib.parse import quote
 from typing import Annotated, Literal
+from urllib.parse import quote
 
 import anyio
 import numpy as np
