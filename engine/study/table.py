@@ -121,9 +121,15 @@ def _log_axes(ax):
     for line in ax.get_lines():
         if min(line.get_xdata(), default=1) <= 0 or min(line.get_ydata(), default=1) <= 0:
             return
-    if ax.get_lines():
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+    if not ax.get_lines():
+        return
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):   # 1-2-5 labels: a sweep often spans under a decade
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
 
 
 def _fmt(v) -> str:

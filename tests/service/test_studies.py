@@ -153,6 +153,25 @@ def test_a_diverging_member_makes_the_study_partial_with_its_verdict(redis_servi
     assert png_size((out / "study.png").read_bytes())[0] > 300
 
 
+def test_on_the_embedded_default_the_chord_callback_ends_the_study(tmp_path):
+    # SQLite broker and SQLite result backend: Celery's chord_unlock polls the members'
+    # results and then calls sph.finish_study, which stores the table.
+    svc = make_service(tmp_path, None)
+    svc.start_api()
+    svc.start_worker()
+    try:
+        with svc.client() as c:
+            sid = c.post("/studies", json=dam_break_study([A / 6], ("dbc", "mdbc"))).json()["id"]
+            assert wait_study(c, sid)["status"] == "completed"
+            log = svc.folder / "worker0.log"
+            wait_until(lambda: any("sph.finish_study[" in line and "succeeded" in line
+                                   for line in log.read_text().splitlines()), 60,
+                       what="the chord's callback")
+            assert c.get(f"/studies/{sid}").json()["finished_at"]
+    finally:
+        svc.stop()
+
+
 # The API's refusals, in-process: nothing is queued when any member cannot run -------------
 def _jobs(api):
     return api.get("/api/v1/jobs", headers=api.alice).json()["count"]
