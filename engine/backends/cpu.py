@@ -49,6 +49,7 @@ class CpuBackend(Backend):
         # Placeholders keep one signature for every feature set; a loop that does not use them
         # never reads them.
         self.near = np.full(nf if self.features.near_wall else 1, -1, np.int64)
+        self.shift = np.zeros((dim + 1, nf if self.features.shifting else 1), ft)
         if self.normal is None:
             self.normal = np.zeros((dim, 1))
         self.fstart = np.zeros(self.grid.ncells + 2, np.int64)
@@ -100,7 +101,7 @@ class CpuBackend(Backend):
         k.pressures(self.rho, self.press, nb + nfa, prm)
         k.fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
                        self.bstart, self.fstart, g.nx, g.ny, prm, self.acc, self.drho,
-                       self.vrate, self.near)
+                       self.vrate, self.near, self.shift)
         if self.features.boundary == "dbc":
             k.boundary_continuity(self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny,
                                   prm, self.drho)
@@ -124,7 +125,7 @@ class CpuBackend(Backend):
         flagged, inside, deepest = self.kernels.corrector(
             self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, dt,
             self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.near,
-            self.normal)
+            self.normal, self.shift)
         stats, self.stats = self.stats, NO_STATS
         return int(flagged), int(inside), float(deepest), stats
 

@@ -40,10 +40,10 @@ def cpu_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def fluid_forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm,
-                     acc, drho, vrate, near):
+                     acc, drho, vrate, near, shift):
         for ii in prange(nfa):
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate, near)
+                            acc, drho, vrate, near, shift)
 
     def dt_stats(acc, vel, vrate, nb, nfa):
         """Largest |acceleration|, |velocity| and viscous rate over active fluid."""
@@ -83,7 +83,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
                 predict_boundary_at(b, rho, drho, half, rho_n, prm)
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
-                  near, normal):
+                  near, normal, shift):
         """Symplectic corrector; returns how many fluid particles it marked, how many are
         inside solids (deeper than ``prm.inside_depth``) and the largest depth."""
         flagged = 0
@@ -91,7 +91,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
         deepest = -math.inf
         for ii in prange(nfa):
             code, depth = correct_fluid_at(ii, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
-                                           rho_n, prm, status, near, normal)
+                                           rho_n, prm, status, near, normal, shift)
             if code != OK:
                 flagged += 1
             if depth > prm.inside_depth:

@@ -94,6 +94,7 @@ class CudaBackend(Backend):
         self.pending_flagged = 0
         # Placeholders keep one signature for every feature set (see CpuBackend._allocate).
         self.near = cuda.to_device(np.full(nf if self.features.near_wall else 1, -1, np.int64))
+        self.shift = zeros((dim + 1, nf if self.features.shifting else 1), ft)
         if self.normal is None:
             self.normal = cuda.to_device(np.zeros((dim, 1)))
 
@@ -190,7 +191,7 @@ class CudaBackend(Backend):
         threads = nb + nfa if self.features.boundary == "dbc" else nfa
         self._go(self.kernels.forces, threads, self.pos, self.vel, self.rho, self.press, nb,
                  nfa, self.keys, self.bstart, self.fstart, g.nx, g.ny, self.params, self.acc,
-                 self.drho, self.vrate, self.near, self.tally)
+                 self.drho, self.vrate, self.near, self.shift, self.tally)
 
     def force_stats(self):
         return self._maxima(self._read(self.tally, self.tally_host))
@@ -215,8 +216,8 @@ class CudaBackend(Backend):
         g = self.grid
         self._go(self.kernels.corrector, max(self.nfa, self.nb), self.pos, self.vel,
                  self.rho, self.acc, self.drho, self.nb, self.nfa, dt, self.pos_n, self.vel_n,
-                 self.rho_n, self.params, self.status, self.near, self.normal, self.keys,
-                 self.counts, g.nx, g.ny, g.nz, g.ncells, self.tally)
+                 self.rho_n, self.params, self.status, self.near, self.normal, self.shift,
+                 self.keys, self.counts, g.nx, g.ny, g.nz, g.ncells, self.tally)
         self.counts_stale = False
         t = self._read(self.tally, self.tally_host)
         self.pending_flagged = int(t[3])

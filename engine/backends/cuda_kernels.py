@@ -70,7 +70,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm, acc, drho,
-               vrate, near, tally):
+               vrate, near, shift, tally):
         """Fluid forces and continuity; with DBC the first ``nb`` threads take the boundary
         continuity. The block's largest |a|^2, |v|^2 and viscous rate go to ``tally[0:3]``."""
         k = cuda.grid(1)
@@ -80,7 +80,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             boundary_continuity_at(k, pos, vel, keys, fstart, nx, ny, prm, drho)
         elif 0 <= ii < nfa:
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate, near)
+                            acc, drho, vrate, near, shift)
             for d in range(DIM):
                 a2 += acc[d, ii] * acc[d, ii]
                 v2 += vel[d, nb + ii] * vel[d, nb + ii]
@@ -107,7 +107,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             pressure_at(k, rho, press, prm)
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
-                  near, normal, keys, counts, nx, ny, nz, ncells, tally):
+                  near, normal, shift, keys, counts, nx, ny, nz, ncells, tally):
         """Symplectic corrector. Each fluid particle gets its cell key for the next sort
         (``ncells`` if flagged) and is counted in ``counts``; the block's flagged particles,
         those inside solids and the largest depth inside one go to ``tally[3:6]``."""
@@ -116,7 +116,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
         depth = -math.inf
         if k < nfa:
             code, depth = correct_fluid_at(k, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
-                                           rho_n, prm, status, near, normal)
+                                           rho_n, prm, status, near, normal, shift)
             if code != OK:
                 flagged = 1.0
             if depth > prm.inside_depth:

@@ -30,6 +30,7 @@ class Features:
     inside_count: bool = False     # fluid inside solids counted in the corrector
     moving: bool = False           # some solid has a prescribed motion
     wall_diffusion: bool = False   # mDBC: density diffusion between fluid and walls too
+    shifting: bool = False         # Fick particle shifting in the corrector
 
     @property
     def near_wall(self) -> bool:
@@ -46,13 +47,15 @@ class Features:
                    no_penetration=mdbc and case.physics.no_penetration,
                    inside_count=case.guards.max_inside_fraction is not None,
                    moving=any(s.motion is not None for s in case.geometry.solids),
-                   wall_diffusion=mdbc and scheme != "none" and diffusion.walls)
+                   wall_diffusion=mdbc and scheme != "none" and diffusion.walls,
+                   shifting=case.physics.shifting.scheme == "fick")
 
     @property
     def variant(self) -> str:
         """Name of the compiled kernel variant, e.g. ``2d-mdbc-fourtakas-float64``."""
         flags = ("-np" if self.no_penetration else "") + ("-in" if self.inside_count else "") \
-            + ("-mv" if self.moving else "") + ("-wd" if self.wall_diffusion else "")
+            + ("-mv" if self.moving else "") + ("-wd" if self.wall_diffusion else "") \
+            + ("-sh" if self.shifting else "")
         return f"{self.dim}d-{self.boundary}-{self.diffusion}-{self.precision}{flags}"
 
     def active(self) -> list[str]:
@@ -68,6 +71,8 @@ class Features:
             out.append("moving-boundaries")
         if self.wall_diffusion:
             out.append("wall-density-diffusion")
+        if self.shifting:
+            out.append("particle-shifting-fick")
         out.append(self.precision)
         out += [f"probe-{k}" for k in self.probes]
         return out
@@ -103,6 +108,10 @@ class Params(NamedTuple):
     contact: float           # dp/2: distance from a wall's interface within which no-penetration acts
     inside_depth: float      # depth behind a wall's interface counted as inside a solid
     wall_floor: float        # least mDBC wall density (rho0, or 0 with wall tension)
+    shift_ah: float          # shifting: A h (Eq. 13's D = A h |u| dt)
+    shift_tfs: float         # shifting: free-surface threshold of div r
+    shift_inv_span: float    # shifting: 1 / (dim - TFS)
+    shift_cap: float         # shifting: largest shift in one step [m]
     rho_min: float           # exclusion range
     rho_max: float
     lo_x: float              # domain bounds
@@ -124,6 +133,8 @@ def make_params(case: Case, grid: Grid) -> Params:
         lo, hi = (lo[0], 0.0, lo[1]), (hi[0], 0.0, hi[1])
     alpha = case.physics.viscosity_alpha
     delta = case.physics.density_diffusion.delta
+    shifting = case.physics.shifting
+    tfs = shifting.threshold(dim)
     return Params(
         h=h, inv_h=1.0 / h, support2=4.0 * h * h, alpha_d=wendland_alpha(dim, h),
         grad_coef=wendland_grad_coef(dim, h), eta2=0.01 * h * h,
@@ -136,6 +147,8 @@ def make_params(case: Case, grid: Grid) -> Params:
         contact=0.5 * case.dp,
         inside_depth=case.guards.inside_depth * case.dp,
         wall_floor=0.0 if case.physics.wall_tension else rho0,
+        shift_ah=shifting.coefficient * h, shift_tfs=tfs, shift_inv_span=1.0 / (dim - tfs),
+        shift_cap=shifting.max_fraction * case.dp,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],
         lo_x=lo[0], lo_y=lo[1], lo_z=lo[2], hi_x=hi[0], hi_y=hi[1], hi_z=hi[2])
 

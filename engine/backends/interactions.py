@@ -89,7 +89,7 @@ def compiled_physics(device, precision: str = "float64") -> dict:
 
 # Bound in the bodies' globals by particle_functions, per feature set (see separation_in):
 # the helpers, and the pair arithmetic's type with its literals (float32 or float64).
-separation = wall_contact_at = point_sums_at = None
+separation = wall_contact_at = point_sums_at = shift_at = None
 REAL = ZERO = ONE = HALF = None
 
 
@@ -147,6 +147,33 @@ def wall_contact_in(dim: int, no_penetration: bool):
     return wall_contact_at
 
 
+def shift_in(dim: int):
+    """``shift_at(i, ii, pos, vel, dt, shift, prm)`` for ``dim`` dimensions (a compile-time
+    constant of the closure, as :func:`separation_in`)."""
+    DIM = dim
+
+    def shift_at(i, ii, pos, vel, dt, shift, prm):
+        """Fick shifting (Eqs. 13-14) of fluid particle ``i``: ``-A h |u| dt grad C``, none at
+        the free surface (div r below TFS), scaled by ``(div r - TFS)/(dim - TFS)`` near it
+        (DualSPHysics' rule), at most ``prm.shift_cap`` long."""
+        divr = shift[DIM, ii]
+        if divr < prm.shift_tfs:
+            return
+        u2 = vel[0, i] * vel[0, i] + vel[DIM - 1, i] * vel[DIM - 1, i]
+        if DIM == 3:
+            u2 += vel[1, i] * vel[1, i]
+        k = -prm.shift_ah * math.sqrt(u2) * dt * (divr - prm.shift_tfs) * prm.shift_inv_span
+        sx, sz = k * shift[0, ii], k * shift[DIM - 1, ii]
+        sy = k * shift[1, ii] if DIM == 3 else 0.0
+        size = math.sqrt(sx * sx + sy * sy + sz * sz)
+        scale = prm.shift_cap / size if size > prm.shift_cap else 1.0
+        pos[0, i] += scale * sx
+        pos[DIM - 1, i] += scale * sz
+        if DIM == 3:
+            pos[1, i] += scale * sy
+    return shift_at
+
+
 def point_sums_in(dim: int):
     """``point_sums_at(px, py, pz, pos, rho, press, fstart, nx, ny, nz, prm)`` for ``dim``
     dimensions (a compile-time constant of the closure, as :func:`separation_in`)."""
@@ -183,16 +210,19 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     DBC = feat.boundary == "dbc"
     MOVING = feat.moving
     WALL_DIFF = feat.wall_diffusion
+    SHIFT = feat.shifting
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
         press[i] = tait_pressure(rho[i], REAL(prm.b_coef), REAL(prm.inv_rho0))
 
     def fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                        acc, drho, vrate, near):
+                        acc, drho, vrate, near, shift):
         """Eqs. 1 and 5 for fluid particle ``nb + ii``: its density rate, acceleration and
         viscous time-step rate, summed over its boundary and fluid neighbours; with the
-        no-penetration or inside-solid features, also its nearest boundary particle (or -1)."""
+        no-penetration or inside-solid features, also its nearest boundary particle (or -1);
+        with shifting, its concentration gradient and position divergence (Eq. 14, over
+        boundary and fluid neighbours alike, so that a wall does not read as a surface)."""
         h, eta2, mass, support2 = REAL(prm.h), REAL(prm.eta2), REAL(prm.mass), REAL(prm.support2)
         inv_h, grad_coef, diff_coef = REAL(prm.inv_h), REAL(prm.grad_coef), REAL(prm.diff_coef)
         gx, gy, gz = REAL(prm.gx), REAL(prm.gy), REAL(prm.gz)
@@ -208,6 +238,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         ax = ay = az = ZERO
         dr = ZERO
         vr = ZERO
+        cgx = cgy = cgz = divr = ZERO
         nearest = -1
         r2_nearest = support2
         cx, cy, cz, fx, fy, fz = key_cell(keys[i], xi, yi, zi, nx, ny, prm)
@@ -249,6 +280,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     ay += s * ry
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
+                    if SHIFT:
+                        c = mass * inv_rhoj * fac
+                        cgx += c * rx
+                        cgy += c * ry
+                        cgz += c * rz
+                        divr -= c * r2
                 for j in range(fstart[lo], fstart[hi]):
                     rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
                     if r2 >= support2:  # j == i passes: its every term is exactly 0
@@ -274,6 +311,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     ay += s * ry
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
+                    if SHIFT:
+                        c = mass * inv_rhoj * fac
+                        cgx += c * rx
+                        cgy += c * ry
+                        cgz += c * rz
+                        divr -= c * r2
         acc[0, ii] = ax + gx
         acc[DIM - 1, ii] = az + gz
         if DIM == 3:
@@ -282,6 +325,12 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         vrate[ii] = vr
         if NEAR:
             near[ii] = nearest
+        if SHIFT:
+            shift[0, ii] = cgx
+            shift[DIM - 1, ii] = cgz
+            if DIM == 3:
+                shift[1, ii] = cgy
+            shift[DIM, ii] = divr
 
     def boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho):
         """DBC: boundary particle ``b`` evolves its density by continuity with the fluid."""
@@ -419,10 +468,11 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         rho[b] = max(rho[b] + half * drho[b], prm.rho0)
 
     def correct_fluid_at(ii, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n, rho_n, prm,
-                         status, near, normal):
-        """Symplectic corrector of fluid particle ``nb + ii``; stores its status (excluded for
-        density or domain, or non-finite) and returns it with the particle's depth inside a
-        solid (:func:`wall_contact_at`; -inf where no wall is near or the features do not ask)."""
+                         status, near, normal, shift):
+        """Symplectic corrector of fluid particle ``nb + ii``, then its shift (with the
+        shifting feature); stores its status (excluded for density or domain, or non-finite)
+        and returns it with the particle's depth inside a solid (:func:`wall_contact_at`,
+        after the shift; -inf where no wall is near or the features do not ask)."""
         i = nb + ii
         finite = True
         for d in range(DIM):
@@ -431,6 +481,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             vel[d, i] = v
             pos[d, i] = q
             finite = finite and math.isfinite(q) and math.isfinite(v)
+        if SHIFT and finite:
+            shift_at(i, ii, pos, vel, dt, shift, prm)
         depth = -math.inf
         if NEAR and finite and near[ii] >= 0:
             depth = wall_contact_at(i, near[ii], pos, vel, normal, prm)
@@ -516,6 +568,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     build(separation_in(DIM))
     build(wall_contact_in(DIM, NOPEN))
     build(point_sums_in(DIM))
+    build(shift_in(DIM))
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),

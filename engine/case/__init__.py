@@ -22,7 +22,7 @@ from engine.case.motion import Motion, RotationMotion, Series, Sinusoid, Transla
 from engine.case.probes import (KineticEnergyProbe, PressureProbe, Probe, SurgeFrontProbe,
                                 WallPressureProbe, WaterHeightProbe)
 from engine.case.settings import (FRAME_FIELDS, DensityDiffusion, Domain, FluidProperties, Guards,
-                                  Output, Physics, Resolution, SoundSpeed, Time)
+                                  Output, Physics, Resolution, Shifting, SoundSpeed, Time)
 from engine.case.shapes import (BoxShape, FluidShape, MeshShape, MeshTransform, PolygonShape,
                                 SolidShape, TankShape,
                                 shape_bounds, tank_outer_bounds)
@@ -34,7 +34,7 @@ __all__ = [
     "KineticEnergyProbe", "PressureProbe", "Probe", "SurgeFrontProbe", "WallPressureProbe",
     "WaterHeightProbe",
     "FRAME_FIELDS", "DensityDiffusion", "Domain", "FluidProperties", "Guards", "Output",
-    "Physics", "Resolution", "SoundSpeed", "Time", "BoxShape", "FluidShape", "MeshShape",
+    "Physics", "Resolution", "Shifting", "SoundSpeed", "Time", "BoxShape", "FluidShape", "MeshShape",
     "MeshTransform", "PolygonShape",
     "SolidShape", "TankShape", "shape_bounds", "tank_outer_bounds",
 ]

@@ -154,6 +154,11 @@ def consistency_errors(case: Case) -> list[InitErrorDetails]:
     for i, name in enumerate(names):
         if names.index(name) != i:
             errors.append(_err(("probes", i, "name"), f"duplicate probe name '{name}'", name))
+    tfs = case.physics.shifting.free_surface
+    if tfs is not None and tfs >= case.dimension:
+        errors.append(_err(("physics", "shifting", "free_surface"), f"must be less than the "
+                           f"dimension ({case.dimension}): div r is {case.dimension} inside the "
+                           "fluid", tfs))
     lo, hi = case.guards.density_range
     if not (0 < lo < case.fluid.rho0 < hi):
         errors.append(_err(("guards", "density_range"),

@@ -41,6 +41,26 @@ class DensityDiffusion(StrictModel):
                                            "within the fluid. Default off.")
 
 
+class Shifting(StrictModel):
+    """Fick particle shifting (Eqs. 13-14, Skillen et al. 2013): each fluid particle is moved
+    down its concentration gradient, ``delta r = -A h |u| dt grad C``, in the corrector."""
+    scheme: Literal["none", "fick"] = Field("none", description="none, or fick. Default none.")
+    coefficient: float = Field(2.0, gt=0, le=10, description="A of Eq. 13 [-]. Default 2, as "
+                                                             "the paper.")
+    free_surface: float | None = Field(
+        None, gt=0, description="Threshold TFS of the particle's position divergence: below "
+                                "it a particle is at the free surface and is not shifted; "
+                                "between it and the dimension shifting is scaled by "
+                                "(div r - TFS)/(dim - TFS) (DualSPHysics' rule). Default 1.5 in "
+                                "2D, 2.75 in 3D.")
+    max_fraction: float = Field(0.1, gt=0, le=1, description="Largest shift in one step, as a "
+                                                             "fraction of dp [-]. Default 0.1.")
+
+    def threshold(self, dim: int) -> float:
+        return self.free_surface if self.free_surface is not None else \
+            (1.5 if dim == 2 else 2.75)
+
+
 class Physics(StrictModel):
     boundary: Literal["dbc", "mdbc"] = Field("dbc", description="Boundary method. Default dbc.")
     viscosity_alpha: float = Field(0.01, ge=0, le=1,
@@ -63,6 +83,7 @@ class Physics(StrictModel):
         False, description="mDBC: let the walls' extrapolated density fall below rho0, i.e. "
                            "hold the tension of the fluid beside them, instead of flooring it "
                            "at rho0. Default off.")
+    shifting: Shifting = Field(default_factory=Shifting)
     no_penetration: bool = Field(
         True, description="mDBC: keep fluid out of the walls. A fluid particle found behind "
                           "the interface of its nearest boundary particle is put back on it and "

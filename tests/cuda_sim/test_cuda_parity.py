@@ -41,14 +41,15 @@ def tank_3d(boundary="mdbc"):
 
 
 def _case(name):
-    dim, boundary, diffusion, precision = name.split("-")
+    dim, boundary, diffusion, precision, *extra = name.split("-")
     if dim == "3d":
         case = tank_3d(boundary)
     else:
         case = tank_2d(dp=0.02, depth=0.1, width=0.2, height=0.15, boundary=boundary)
     # No VTK: the GPU machine's Python has no vtk (bench/gpu_check.sh runs these there).
     return case_from_dict(apply_overrides(case.model_dump(), {"output": {"vtk": False},
-        "physics": {"precision": precision, "density_diffusion": {"scheme": diffusion}}}))
+        "physics": {"precision": precision, "density_diffusion": {"scheme": diffusion},
+                    "shifting": {"scheme": "fick" if "shift" in extra else "none"}}}))
 
 
 def _backend(case, name):
@@ -66,7 +67,7 @@ def _by_id(b):
 
 
 VARIANTS = ["2d-dbc-fourtakas-float64", "2d-mdbc-molteni-float64", "3d-mdbc-fourtakas-float64",
-            "3d-dbc-none-float64", "2d-mdbc-fourtakas-float32"]
+            "3d-dbc-none-float64", "2d-mdbc-fourtakas-float32", "3d-mdbc-fourtakas-float64-shift"]
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
