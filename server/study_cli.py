@@ -51,11 +51,16 @@ def run_here(args, data: dict) -> int:
     from engine.study.local import run_local
     try:
         spec = StudySpec.model_validate(data)
-    except ValidationError as exc:
-        raise CaseError(errors_from_validation(exc)) from None
-    out = _out(args, spec.name)
-    print(f"study {spec.name!r}: {spec.sweep.size} members, {args.workers} at a time, in {out}")
-    table = run_local(spec, out, args.workers, args.threads, on_row=_print_row)
+        out = _out(args, spec.name)
+        print(f"study {spec.name!r}: {spec.sweep.size} members, {args.workers} at a time, "
+              f"in {out}")
+        table = run_local(spec, out, args.workers, args.threads, on_row=_print_row)
+    except (ValidationError, CaseError) as exc:
+        errors = errors_from_validation(exc) if isinstance(exc, ValidationError) else exc.errors
+        print("the study is not valid:", file=sys.stderr)
+        for e in errors:
+            print(f"  {e['field']}: {e['message']}", file=sys.stderr)
+        return 2
     return _summary(table, out)
 
 

@@ -168,3 +168,14 @@ def test_a_run_that_reads_the_experiment_plus_an_offset_scores_that_offset(
         assert got["rms"] == pytest.approx(50.0, rel=1e-9)
         assert got["peak_time"] == 0.0
         assert got["peak_value"] == pytest.approx(50.0 / min(p for _, p in found), rel=1e-9)
+
+
+def test_the_study_command_refuses_a_bad_study_naming_the_field(tmp_path, capsys):
+    from engine.cli import main
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps({"base": {"preset": "dam_break_2d"},
+                                "sweep": {"fields": {"resolution.dpx": [0.01]}},
+                                "metric": {"kind": "dam_break_front"}}))
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "sweep.fields.resolution.dpx: is not a field" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
