@@ -14,20 +14,28 @@ from engine.still_water import still_water_metrics
 from tests.engine.cases import preset
 
 
-def _wedge(dp, boundary, end, precision="float64"):
+def _wedge(dp, boundary, end, precision="float64", **physics):
     return preset("still_water_wedge", resolution={"dp": dp},
-                  physics={"boundary": boundary, "precision": precision},
+                  physics={"boundary": boundary, "precision": precision, **physics},
                   time={"end": end, "output_interval": end}, output={"vtk": False})
+
+
+def _metrics(folder, case):
+    report = Simulation(case, folder).run()
+    assert report.verdict == "completed" and report.n_excluded == 0
+    return still_water_metrics(folder / "result.h5")
 
 
 def _both_methods(folder, dp, end):
     """Still-water metrics of the wedge with DBC and with mDBC (each run keeps every particle)."""
-    out = []
-    for method in ("dbc", "mdbc"):
-        report = Simulation(_wedge(dp, method, end), folder / method).run()
-        assert report.verdict == "completed" and report.n_excluded == 0
-        out.append(still_water_metrics(folder / method / "result.h5"))
-    return out
+    return [_metrics(folder / m, _wedge(dp, m, end)) for m in ("dbc", "mdbc")]
+
+
+@pytest.fixture(scope="module")
+def wedge_0_02(tmp_path_factory):
+    """The paper's Sect. 4.1 case as specified: dp = 0.02 m, h/dp = 2, 4 s (about 40 s per
+    method on two threads), with DBC and with mDBC: the baseline of the tests below."""
+    return _both_methods(tmp_path_factory.mktemp("wedge"), 0.02, 4.0)
 
 
 def test_coarse_still_water_mdbc_walls_beat_dbc_and_close_the_gap(tmp_path):
@@ -40,30 +48,34 @@ def test_coarse_still_water_mdbc_walls_beat_dbc_and_close_the_gap(tmp_path):
     assert abs(mdbc["gap"]) < 0.5
 
 
-def test_the_wedge_at_dp_0_02_meets_the_acceptance_figures(tmp_path):
-    # The paper's Sect. 4.1 case as specified: dp = 0.02 m, h/dp = 2, 4 s (about 40 s per method
-    # on two threads). Bounds from the issue: wall RMS < 2 % of rho g H (flat) and < 5 %
-    # (wedge and corners), fluid < 2 %, gap < 0.25 dp, kinetic energy below DBC's.
-    dbc, mdbc = _both_methods(tmp_path, 0.02, 4.0)
+def test_the_wedge_at_dp_0_02_meets_the_acceptance_figures(wedge_0_02):
+    # Bounds from the issue: wall RMS < 2 % of rho g H (flat) and < 5 % (wedge and corners),
+    # fluid < 2 %, gap < 0.25 dp, kinetic energy below DBC's.
+    dbc, mdbc = wedge_0_02
     assert mdbc["wall_flat"] < 0.02 and mdbc["wall_corner"] < 0.05, mdbc
     assert mdbc["fluid"] < 0.02 and abs(mdbc["gap"]) < 0.25, mdbc
     assert mdbc["kinetic_energy"] < dbc["kinetic_energy"]
     assert dbc["wall_flat"] > 3 * mdbc["wall_flat"]      # DBC, beside it: 10.7 % here
 
 
-def test_float32_pair_arithmetic_keeps_the_wedges_wall_error_within_10_percent(tmp_path):
-    # float32 fields and float32 pair arithmetic (as the GPU runs them), against float64, on
-    # the dp = 0.02 m wedge for 4 s with mDBC. The bound is the issue's: float32's wall RMS
-    # errors (flat, and wedge and corners) within 10 % of float64's.
-    metrics = {}
-    for precision in ("float64", "float32"):
-        folder = tmp_path / precision
-        report = Simulation(_wedge(0.02, "mdbc", 4.0, precision), folder).run()
-        assert report.verdict == "completed" and report.n_excluded == 0
-        metrics[precision] = still_water_metrics(folder / "result.h5")
-    double, single = metrics["float64"], metrics["float32"]
-    for key in ("wall_flat", "wall_corner"):
-        assert abs(single[key] - double[key]) <= 0.1 * double[key], (key, single, double)
+@pytest.mark.parametrize("change, keys", [
+    # float32 fields and float32 pair arithmetic (as the GPU runs them): the wall RMS errors
+    # (flat, and wedge and corners) within 10 % of float64's, the issue's bound.
+    ({"precision": "float32"}, ("wall_flat", "wall_corner")),
+    # Fick shifting (Eqs. 13-14) must not break still water: the mDBC figures within 10 % of
+    # the run without it (issue 12's bound). Resting water hardly moves, so D = A h |u| dt is
+    # tiny; what could break is the wall and the surface: shifting acts at the walls (whose
+    # particles count in grad C) and is off at the free surface.
+    ({"shifting": {"scheme": "fick"}}, ("wall_flat", "wall_corner", "fluid")),
+])
+def test_a_variant_keeps_the_wedges_mdbc_errors_within_10_percent(tmp_path, wedge_0_02,
+                                                                  change, keys):
+    base = wedge_0_02[1]
+    change = dict(change)
+    precision = change.pop("precision", "float64")
+    got = _metrics(tmp_path, _wedge(0.02, "mdbc", 4.0, precision, **change))
+    for key in keys:
+        assert abs(got[key] - base[key]) <= 0.1 * base[key], (key, got, base)
 
 
 def test_a_wall_with_no_fluid_in_reach_keeps_a_finite_density(tmp_path):
