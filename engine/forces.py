@@ -84,3 +84,10 @@ def momentum_factor(p_i, p_j, inv_rho_i, inv_rho_j, pi_ij, mass_j, fac):
 def viscous_dt_rate(vdotr, r2, h, eta2):
     """``|h v_ij . r_ij/(r2 + eta2)|`` [m/s]: the pair's share of the acoustic time-step limit."""
     return abs(h * vdotr / (r2 + eta2))
+
+
+def concentration_sums(gx, gy, gz, divr, vol_fac, rx, ry, rz, r2):
+    """Pair ``j``'s share of particle shifting's sums (Eq. 14), added to the running ones:
+    the concentration gradient ``grad C_i = sum_j V_j grad_i W_ij`` (``vol_fac = V_j F``) and
+    the position divergence ``div r_i = sum_j V_j r_ji . grad_i W_ij = -sum_j V_j F r2``."""
+    return gx + vol_fac * rx, gy + vol_fac * ry, gz + vol_fac * rz, divr - vol_fac * r2

@@ -33,9 +33,9 @@ import numpy as np
 from engine import eos, forces, kernels, mdbc
 from engine.backends.features import DIFFUSION_CODES, Features
 from engine.eos import tait_pressure
-from engine.forces import (artificial_viscosity, continuity_term, density_diffusion_term,
-                           hydrostatic_density_difference, hydrostatic_scale, momentum_factor,
-                           viscous_dt_rate)
+from engine.forces import (artificial_viscosity, concentration_sums, continuity_term,
+                           density_diffusion_term, hydrostatic_density_difference,
+                           hydrostatic_scale, momentum_factor, viscous_dt_rate)
 from engine.kernels import wendland_grad_factor, wendland_w
 from engine.literals import single_precision, typed_literals
 from engine.mdbc import boundary_density, solve_ghost_system_2d, solve_ghost_system_3d
@@ -56,6 +56,7 @@ PHYSICS = {
     "solve_ghost_system_2d": mdbc.solve_ghost_system_2d,
     "solve_ghost_system_3d": mdbc.solve_ghost_system_3d,
     "boundary_density": mdbc.boundary_density,
+    "concentration_sums": forces.concentration_sums,
 }
 
 
@@ -281,11 +282,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
                     if SHIFT:
-                        c = mass * inv_rhoj * fac
-                        cgx += c * rx
-                        cgy += c * ry
-                        cgz += c * rz
-                        divr -= c * r2
+                        cgx, cgy, cgz, divr = concentration_sums(cgx, cgy, cgz, divr,
+                                                                 mass * inv_rhoj * fac, rx, ry,
+                                                                 rz, r2)
                 for j in range(fstart[lo], fstart[hi]):
                     rx, ry, rz, r2 = separation(xi, yi, zi, pos, j)
                     if r2 >= support2:  # j == i passes: its every term is exactly 0
@@ -312,11 +311,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     az += s * rz
                     vr = max(vr, viscous_dt_rate(vdotr, r2, h, eta2))
                     if SHIFT:
-                        c = mass * inv_rhoj * fac
-                        cgx += c * rx
-                        cgy += c * ry
-                        cgz += c * rz
-                        divr -= c * r2
+                        cgx, cgy, cgz, divr = concentration_sums(cgx, cgy, cgz, divr,
+                                                                 mass * inv_rhoj * fac, rx, ry,
+                                                                 rz, r2)
         acc[0, ii] = ax + gx
         acc[DIM - 1, ii] = az + gz
         if DIM == 3:

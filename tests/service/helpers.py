@@ -53,6 +53,17 @@ def wait_status(client: httpx.Client, job_id: str, states, timeout=300) -> dict:
     raise TimeoutError(f"job {job_id} not in {states} after {timeout} s: {job}")
 
 
+def wait_study(client: httpx.Client, study_id: str, timeout=600) -> dict:
+    """The study once its status is final (completed, partial, failed, cancelled)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        study = client.get(f"/studies/{study_id}").json()
+        if study["status"] in ("completed", "partial", "failed", "cancelled"):
+            return study
+        time.sleep(0.5)
+    raise TimeoutError(f"study {study_id} not finished after {timeout} s: {study['counts']}")
+
+
 def probe_events(events) -> dict[str, list[tuple[int, float, float]]]:
     """Each probe's streamed (index, t, value); a missing sample (null) reads NaN, as in result.h5."""
     out: dict[str, list] = {}

@@ -9,15 +9,11 @@ machine (Redis, SQLite, one folder): a diverging member. In-process: bad studies
 from __future__ import annotations
 
 import struct
-import time
 
 import pytest
 
 from tests.service.harness import make_service, wait_until
-from tests.service.helpers import A, wait_status
-
-TERMINAL = {"completed", "partial", "failed", "cancelled"}
-
+from tests.service.helpers import A, wait_status, wait_study
 
 def dam_break_study(dps, methods=("dbc", "mdbc"), t_end=0.1, **extra) -> dict:
     """A 2D dam break at a few coarse dp (seconds each on one thread), measured against
@@ -28,16 +24,6 @@ def dam_break_study(dps, methods=("dbc", "mdbc"), t_end=0.1, **extra) -> dict:
             "sweep": {"fields": {"resolution.dp": list(dps), "physics.boundary": list(methods),
                                  **extra}},
             "metric": {"kind": "dam_break_front"}}
-
-
-def wait_study(c, study_id, timeout=600) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        s = c.get(f"/studies/{study_id}").json()
-        if s["status"] in TERMINAL:
-            return s
-        time.sleep(0.5)
-    raise TimeoutError(f"study {study_id} not finished after {timeout} s: {s['counts']}")
 
 
 def png_size(data: bytes) -> tuple[int, int]:
