@@ -290,3 +290,12 @@ class StudiesPublic(BaseModel):
     count: int
     limit: int
     offset: int
+
+
+class StudyField(BaseModel):
+    path: str = Field(description="Dotted case path, as sweep.fields takes it.")
+    value: Any = Field(description="Its value in the base case.")
+
+
+class StudyFields(BaseModel):
+    fields: list[StudyField]

@@ -14,7 +14,7 @@ const METRIC_OF_PRESET = { dam_break_2d: "dam_break_front", still_water_wedge: "
   spheric_test2_dam_break_3d: "spheric2", spheric_test2_dam_break_3d_stl: "spheric2", spheric_test10_sloshing: "spheric10_sensor1" };
 /* Keys not worth varying: labels, shape kinds, mesh bytes. */
 const UNSWEPT_KEYS = new Set(["name", "type", "description", "data", "file", "format"]);
-const studyForm = { presets: {}, presetsLoaded: false, base: {}, reference: null, baseTimer: null, baseSeq: 0 };
+const studyForm = { presets: {}, presetsLoaded: false, base: {}, paths: new Map(), reference: null, baseTimer: null, baseSeq: 0 };
 
 /* ------------------------------------------------------- values, paths ---- */
 /* One value as typed: a number, true/false, or the text itself. */
@@ -52,7 +52,8 @@ function flattenPaths(node, prefix = "", out = new Map()) {
   }
   return out;
 }
-/* The base case's paths, and the case form's fields the case may leave at their defaults. */
+/* Fallback for an invalid base case: its paths, and the case form's fields it may leave at
+   their defaults. */
 function studyPaths(caseObj) {
   const paths = flattenPaths(caseObj);
   document.querySelectorAll("#case-form [data-path]").forEach(i => { if (!paths.has(i.dataset.path)) paths.set(i.dataset.path, undefined); });
@@ -88,13 +89,26 @@ async function refreshBase() {
   try { overrides = readOverrides(); setInlineError("base.overrides", null); }
   catch (e) { setInlineError("base.overrides", `not valid YAML or JSON: ${e.message.split("\n")[0]}`); }
   const caseObj = mergeCase(await baseCaseObject(name), overrides);
+  const paths = await baseFields(name, overrides, caseObj);
   if (seq !== studyForm.baseSeq) return;
   studyForm.base = caseObj;
+  studyForm.paths = paths;
   $('#study-base option[value="@editor"]').textContent = `the case in New case (${editor.caseObj.name || "case"})`;
-  const paths = studyPaths(caseObj);
-  $("#study-paths").replaceChildren(...[...paths].map(([p, v]) => el("option", { value: p }, v === undefined ? "default" : String(v))));
+  $("#study-paths").replaceChildren(...[...paths].map(([p, v]) => el("option", { value: p }, v === undefined || v === null ? "default" : String(v))));
   fillProbes(caseObj.probes || []);
   document.querySelectorAll("#study-fields .sweep-field").forEach(showBaseValue);
+}
+/* The fields a sweep can vary, with their base values, from the server (the case schema with
+   its defaults filled in); while the base case is invalid, the paths the page can see. */
+async function baseFields(name, overrides, caseObj) {
+  const body = name === "@editor" ? { case: structuredClone(editor.caseObj), overrides } : { preset: name, overrides };
+  try {
+    const { fields } = await api("/studies/fields", { method: "POST", body });
+    return new Map(fields.map(f => [f.path, f.value]));
+  } catch (e) {
+    if (e instanceof ApiError && e.status === 422) return studyPaths(caseObj);
+    throw e;
+  }
 }
 function fillProbes(probes) {
   const sel = $("#study-probe"), keep = sel.value;
@@ -123,8 +137,8 @@ function addFieldRow(path = "", values = "") {
 function showBaseValue(row) {
   const path = row.querySelector(".path").value.trim();
   row.dataset.errorFor = `sweep.fields.${path}`;
-  const v = path && flattenPaths(studyForm.base || {}).get(path);
-  row.querySelector(".values").placeholder = v === undefined || v === "" ? "values, comma separated" : `values, comma separated (base: ${v})`;
+  const v = path && (studyForm.paths || new Map()).get(path);
+  row.querySelector(".values").placeholder = v === undefined || v === null || v === "" ? "values, comma separated" : `values, comma separated (base: ${v})`;
 }
 /* The sweep as typed: path -> values (a row without a path is ignored; one without values sent empty). */
 function readSweepFields() {

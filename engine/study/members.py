@@ -16,7 +16,7 @@ from typing import Any
 
 from engine.case import CaseError, apply_overrides, case_from_dict
 from engine.presets import preset_dict, preset_names
-from engine.study.spec import StudySpec
+from engine.study.spec import Base, StudySpec
 
 
 @dataclass
@@ -26,15 +26,27 @@ class Member:
     case: dict                  # the member's case, as written
 
 
-def base_case(spec: StudySpec) -> dict:
-    if spec.base.preset is not None:
-        if spec.base.preset not in preset_names():
+def validated_base(source: Base, base: dict):
+    """The base case as a Case; CaseError naming its fields under ``base.case`` (a whole case)
+    or ``base.overrides`` (a preset's case is valid, so what is wrong came with them)."""
+    try:
+        return case_from_dict(base)
+    except CaseError as exc:
+        prefix = "base.case" if source.case is not None else "base.overrides"
+        raise CaseError([{"field": f"{prefix}.{e['field']}" if e["field"] != "case" else prefix,
+                          "message": e["message"]} for e in exc.errors]) from None
+
+
+def base_case(source: Base) -> dict:
+    """The base case as written: the preset's or the given case, with the overrides merged."""
+    if source.preset is not None:
+        if source.preset not in preset_names():
             raise CaseError([{"field": "base.preset", "message": f"unknown preset "
-                              f"{spec.base.preset!r} (presets: {', '.join(preset_names())})"}])
-        data = preset_dict(spec.base.preset)
+                              f"{source.preset!r} (presets: {', '.join(preset_names())})"}])
+        data = preset_dict(source.preset)
     else:
-        data = spec.base.case
-    return apply_overrides(data, spec.base.overrides)
+        data = source.case
+    return apply_overrides(data, source.overrides)
 
 
 def _segments(path: str) -> list[str | int]:
@@ -65,9 +77,33 @@ def _with_value(data: dict, segments, value) -> dict:
     return out
 
 
+SKIPPED_KEYS = {"name", "description", "type", "data", "file", "format"}  # labels, mesh bytes
+LONGEST_LIST = 16       # longer lists are data (series samples), not settings
+
+
+def field_paths(source: Base) -> list[tuple[str, object]]:
+    """The fields of a base case that a sweep can vary, with their values: every
+    scalar of the case as validated, defaults filled in (list elements by index, e.g.
+    ``geometry.fluid.0.max.1``), sorted by path. CaseError if the base case is invalid."""
+    out: list[tuple[str, object]] = []
+
+    def walk(node, path):
+        items = enumerate(node) if isinstance(node, list) else node.items()
+        for key, value in items:
+            if key in SKIPPED_KEYS or (isinstance(value, list) and len(value) > LONGEST_LIST):
+                continue
+            sub = f"{path}.{key}" if path else str(key)
+            if isinstance(value, (dict, list)):
+                walk(value, sub)
+            else:
+                out.append((sub, value))
+    walk(json.loads(validated_base(source, base_case(source)).model_dump_json()), "")
+    return sorted(out, key=lambda item: item[0])
+
+
 def check_paths(spec: StudySpec, base: dict) -> None:
     """CaseError naming each swept path that is not a field of the base case."""
-    full = json.loads(case_from_dict(base).model_dump_json())
+    full = json.loads(validated_base(spec.base, base).model_dump_json())
     bad = [p for p in spec.sweep.fields if not _has_path(full, _segments(p))]
     if bad:
         raise CaseError([{"field": f"sweep.fields.{p}", "message": "is not a field of the "
@@ -85,7 +121,7 @@ def combinations(spec: StudySpec) -> list[dict[str, Any]]:
 def expand(spec: StudySpec) -> list[Member]:
     """The members in order; CaseError if the base case or a swept path is invalid. The
     members' own cases are not validated here (:func:`validate_members` does that)."""
-    base = base_case(spec)
+    base = base_case(spec.base)
     check_paths(spec, base)
     members = []
     for i, values in enumerate(combinations(spec)):

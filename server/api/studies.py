@@ -7,9 +7,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Body, Query, Response
 
+from engine.case import CaseError
 from engine.study import StudySpec, plot_png
+from engine.study.members import field_paths
+from engine.study.spec import Base
 from server.deps import ServicesDep, UserDep
-from server.schemas import ErrorResponse, StudiesPublic, StudyPublic
+from server.jobs import ApiError
+from server.schemas import ErrorResponse, StudiesPublic, StudyFields, StudyPublic
 from server.studies import study_public
 
 router = APIRouter(tags=["studies"])
@@ -40,6 +44,18 @@ def submit_study(services: ServicesDep, user: UserDep, response: Response,
     study = services.studies.submit(user, body)
     response.headers["Location"] = f"/api/v1/studies/{study.id}"
     return _view(services, study)
+
+
+@router.post("/studies/fields", response_model=StudyFields, responses=ERRORS)
+def study_fields(body: Base, services: ServicesDep, user: UserDep):
+    """The fields a sweep over this base case can vary (``sweep.fields`` keys), each with its
+    value in the base case: every setting of the case schema, defaults included, list elements
+    by index. 422 naming the fields of an invalid base case."""
+    try:
+        fields = field_paths(body)
+    except CaseError as exc:
+        raise ApiError(422, exc.errors) from None
+    return {"fields": [{"path": p, "value": v} for p, v in fields]}
 
 
 @router.get("/studies", response_model=StudiesPublic, responses=ERRORS)

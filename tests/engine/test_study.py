@@ -179,3 +179,19 @@ def test_the_study_command_refuses_a_bad_study_naming_the_field(tmp_path, capsys
     assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "sweep.fields.resolution.dpx: is not a field" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_fields_a_sweep_can_vary_include_defaults_and_name_a_bad_base():
+    from engine.study.members import field_paths
+    from engine.study.spec import Base
+    fields = dict(field_paths(Base(preset="dam_break_2d")))
+    # Set by the preset, left at a default by it, and a list element by index:
+    assert fields["resolution.dp"] == 0.001143
+    assert fields["physics.shifting.coefficient"] == 2.0 and fields["fluid.rho0"] == 1000.0
+    assert fields["geometry.fluid.0.max.0"] == A
+    assert not any(p.endswith(".name") or p.endswith(".type") for p in fields)
+    every = expand(spec({p: [v] for p, v in fields.items() if v is not None}))
+    assert len(every) == 1          # each offered path is accepted by a sweep
+    with pytest.raises(CaseError) as e:
+        field_paths(Base(preset="dam_break_2d", overrides={"resolution": {"dp": -1.0}}))
+    assert e.value.errors[0]["field"] == "base.overrides.resolution.dp"

@@ -214,3 +214,17 @@ def test_studies_are_private_and_members_bypass_the_job_cap_not_the_quota(api):
     assert cancelled["status"] == "cancelled" and cancelled["counts"]["cancelled"] == 4
     assert api.delete(f"/api/v1/studies/{sid}", headers=api.alice).status_code == 204
     assert _jobs(api) == 0
+
+
+def test_the_fields_a_study_can_vary_come_from_the_schema_with_their_base_values(api):
+    r = api.post("/api/v1/studies/fields", json={"preset": "still_water_wedge"},
+                 headers=api.alice)
+    assert r.status_code == 200
+    fields = {f["path"]: f["value"] for f in r.json()["fields"]}
+    assert fields["physics.boundary"] == "mdbc" and "physics.shifting.scheme" in fields
+    bad = api.post("/api/v1/studies/fields", json={"case": {"dimension": 4}},
+                   headers=api.alice)
+    assert bad.status_code == 422
+    assert any(e["field"] == "base.case.dimension" for e in bad.json()["detail"])
+    assert api.post("/api/v1/studies/fields", json={"preset": "still_water_wedge"}
+                    ).status_code == 401

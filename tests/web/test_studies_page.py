@@ -18,6 +18,9 @@ def _open_form(page, web_service, preset="dam_break_2d"):
     page.select_option("#study-base", preset)
     page.fill("#study-overrides", SHORT)
     page.wait_for_selector('#study-paths option[value="resolution.dp"]', state="attached")
+    # Fields the preset leaves at their defaults are offered too (from POST /studies/fields).
+    page.wait_for_selector('#study-paths option[value="physics.shifting.coefficient"]',
+                           state="attached")
 
 
 def _row(page, n):
