@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
 from pathlib import Path
 
 from engine.study.members import expand, validate_members
@@ -47,7 +48,9 @@ def run_local(spec: StudySpec, out: Path, workers: int = 1, threads: int | None 
     threads = threads or max(1, (os.cpu_count() or 1) // workers)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # Spawned, not forked: a process that has run Numba's parallel loops (OpenMP) cannot
+    # fork safely, and a library caller may have.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(_run_member, spec.model_dump_json(), m.index, m.values, m.case,
                                str(out / f"member-{m.index}"), threads, spec.backend)
                    for m in members]
