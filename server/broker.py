@@ -26,9 +26,12 @@ class Broker:
     def _marker(job_id: str) -> str:
         return f"sph:enqueued:{job_id}"
 
-    def send(self, job_id: str, queue: str) -> None:
+    def _mark_sent(self, job_id: str, queue: str) -> None:
         if self._redis is not None:
             self._redis.set(self._marker(job_id), queue)
+
+    def send(self, job_id: str, queue: str) -> None:
+        self._mark_sent(job_id, queue)
         self.app.send_task(TASK_NAME, args=[job_id], queue=queue)
 
     def send_study(self, study_id: str, members: list[tuple[str, str]]) -> None:
@@ -36,8 +39,7 @@ class Broker:
         take from, and the study's callback once the last member task has returned."""
         from celery import chord
         for job_id, queue in members:
-            if self._redis is not None:
-                self._redis.set(self._marker(job_id), queue)
+            self._mark_sent(job_id, queue)
         header = [self.app.signature(MEMBER_TASK, args=[job_id], queue=queue)
                   for job_id, queue in members]
         chord(header)(self.app.signature(FINISH_TASK, args=[study_id],

@@ -23,7 +23,7 @@ from sqlalchemy import func, select, update
 
 from engine.case import CaseError
 from engine.study import StudySpec, build_table, expand, member_row, validate_members
-from engine.study.local import study_status
+from engine.study.table import study_status
 from engine.study.members import combinations
 from server.db import QUEUED, RUNNING, STATES, SUCCEEDED, TERMINAL, Job, Study, now
 from server.jobs import ApiError, changes_from_preset
@@ -95,11 +95,12 @@ class StudyService:
             return s.scalars(select(Job).where(Job.study_id == study_id)
                              .order_by(Job.study_index)).all()
 
-    def state(self, study: Study, jobs: list[Job], table: dict) -> str:
-        """queued | running | completed | partial | failed | cancelled."""
-        counts = {k: sum(j.status == k for j in jobs) for k in STATES}
-        if any(j.status not in TERMINAL for j in jobs):
-            return RUNNING if counts[QUEUED] < len(jobs) else QUEUED
+    @staticmethod
+    def state(study: Study, counts: dict[str, int], table: dict) -> str:
+        """queued | running | completed | partial | failed | cancelled, from the members'
+        ``counts`` by job state."""
+        if counts[QUEUED] + counts[RUNNING]:
+            return RUNNING if counts[QUEUED] < sum(counts.values()) else QUEUED
         if study.cancel_requested:
             return "cancelled"
         return study_status(table["rows"])
@@ -125,9 +126,9 @@ class StudyService:
         """The study as the API shows it: state, member counts, the table."""
         jobs = self.member_jobs(study.id)
         table = self.table(study, jobs)
-        return {"study": study, "jobs": jobs, "table": table,
-                "status": self.state(study, jobs, table),
-                "counts": {k: sum(j.status == k for j in jobs) for k in STATES}}
+        counts = {k: sum(j.status == k for j in jobs) for k in STATES}
+        return {"study": study, "jobs": jobs, "table": table, "counts": counts,
+                "status": self.state(study, counts, table)}
 
     # Changes --------------------------------------------------------------------------------
     def cancel(self, user, study_id: str) -> Study:

@@ -40,7 +40,6 @@ def make_celery(settings: Settings) -> Celery:
         task_ignore_result=True,
         result_backend=settings.celery_results,
         result_expires=7 * 24 * 3600,
-        result_extended=False,
         broker_transport_options=transport,
         broker_connection_retry_on_startup=True,
         broker_connection_max_retries=None,

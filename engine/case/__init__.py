@@ -34,7 +34,7 @@ __all__ = [
     "KineticEnergyProbe", "PressureProbe", "Probe", "SurgeFrontProbe", "WallPressureProbe",
     "WaterHeightProbe",
     "FRAME_FIELDS", "DensityDiffusion", "Domain", "FluidProperties", "Guards", "Output",
-    "Physics", "Resolution", "Shifting", "SoundSpeed", "Time", "BoxShape", "FluidShape", "MeshShape",
-    "MeshTransform", "PolygonShape",
+    "Physics", "Resolution", "Shifting", "SoundSpeed", "Time", "BoxShape", "FluidShape",
+    "MeshShape", "MeshTransform", "PolygonShape",
     "SolidShape", "TankShape", "shape_bounds", "tank_outer_bounds",
 ]

@@ -17,15 +17,8 @@ from pathlib import Path
 from engine.study.members import expand, validate_members
 from engine.study.metrics import measure_folder
 from engine.study.spec import StudySpec
-from engine.study.table import build_table, csv_text, markdown, member_row, plot_png
-
-
-def study_status(rows: list[dict]) -> str:
-    """completed (every member measured), partial (some), failed (none)."""
-    ok = [r for r in rows if r["status"] == "succeeded" and r.get("metric_error") is None]
-    if len(ok) == len(rows):
-        return "completed"
-    return "partial" if ok else "failed"
+from engine.study.table import (build_table, csv_text, markdown, member_row, plot_png,
+                                study_status)
 
 
 def _run_member(spec_json: str, index: int, values: dict, case: dict, folder: str,

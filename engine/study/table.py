@@ -52,6 +52,14 @@ def build_table(spec, rows: list[dict]) -> dict:
             "rows": rows}
 
 
+def study_status(rows: list[dict]) -> str:
+    """completed (every member measured), partial (some), failed (none)."""
+    ok = [r for r in rows if r["status"] == "succeeded" and r.get("metric_error") is None]
+    if len(ok) == len(rows):
+        return "completed"
+    return "partial" if ok else "failed"
+
+
 def _point(r, key):
     e, c = r["errors"].get(key), r.get(COST)
     if e is None or c is None or not (math.isfinite(e) and math.isfinite(c)) or c <= 0:
