@@ -84,7 +84,14 @@ def _groups(table) -> tuple[str, dict[str, list[dict]]]:
     for r in table["rows"]:
         rest = {k: v for k, v in r["values"].items() if k != along}
         groups.setdefault(member_label(rest) or "all", []).append(r)
+    for rows in groups.values():
+        rows.sort(key=lambda r: _along_key(r["values"].get(along)))
     return along, groups
+
+
+def _along_key(value):
+    """Numbers by value, anything else after them by its text."""
+    return (0, value, "") if isinstance(value, (int, float)) else (1, 0, str(value))
 
 
 def plot_png(table: dict) -> bytes:
@@ -100,7 +107,7 @@ def plot_png(table: dict) -> bytes:
     short = along.rsplit(".", 1)[-1]
     for ax, col in zip(axes[0], cols):
         for name, rows in groups.items():
-            pts = sorted((p, r) for r in rows if (p := _point(r, col["key"])) is not None)
+            pts = [(p, r) for r in rows if (p := _point(r, col["key"])) is not None]
             if not pts:
                 continue
             ax.plot([p[0] for p, _ in pts], [p[1] for p, _ in pts], "o-", label=name)
