@@ -12,6 +12,7 @@ import struct
 
 import pytest
 
+from server.objectstore import ObjectStore
 from tests.service.harness import make_service, wait_until
 from tests.service.helpers import A, wait_status, wait_study
 
@@ -40,6 +41,7 @@ def machines(tmp_path, redis_server, s3_server, postgres_url):
                        SPH_S3_ENDPOINT_URL=s3_server.url, SPH_S3_ACCESS_KEY="test",
                        SPH_S3_SECRET_KEY="test")
     svc.machine = lambda name: {"SPH_DATA_DIR": str(tmp_path / f"machine-{name}")}
+    svc.store = ObjectStore("s3://sph-results/studies", s3_server.url, "test", "test")
     svc.start_api()
     yield svc
     svc.stop()
@@ -91,8 +93,10 @@ def test_a_worker_killed_mid_study_loses_nothing_and_duplicates_nothing(machines
                                                           t_end=1.0)).json()
         member = study["members"][0]["job_id"]
         wait_status(c, member, {"running"}, 120)
-        wait_until(lambda: c.get(f"/jobs/{member}").json()["progress"]["time"] > 0.2, 120,
-                   what="a checkpoint's worth of progress")
+        # Killed once its first attempt's checkpoint is in the store (uploads run in the
+        # background, so the run's progress alone does not say it is there).
+        wait_until(lambda: svc.store.has_checkpoint(member, 1), 120,
+                   what="the first attempt's checkpoint in the store")
         svc.kill_worker(first)
         svc.start_worker(env=svc.machine("b"))      # resumes from the stored checkpoint
         done = wait_study(c, study["id"])
