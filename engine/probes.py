@@ -4,9 +4,10 @@
   ``sum_j p_j W V_j / sum_j W V_j``, valid where ``sum_j W V_j >= 0.5``. Below that the sample
   is missing, for a stated reason: ``wall gap`` where the point lies within 2h of a wetted wall
   and some fluid is in reach (the fluid has not closed up to the wall there), ``dry`` otherwise.
-- Wall pressure (:mod:`engine.sensors`): with mDBC the interface pressure of the wall under the
-  sensor, wet where the fluid's kernel sum at the ghost nodes it reads reaches WALL_WET_SUM (a
-  wet flat wall gives 0.5-0.7 there, a film of one spacing about 0.3); with DBC the point
+- Wall pressure (:mod:`engine.sensors`): with mDBC the fluid's normal force on the wall under
+  the sensor over its area, wet where the fluid's kernel sum at the ghost nodes of its outer
+  layer reaches WALL_WET_SUM (a wet flat wall gives 0.5-0.7 there, a film of one spacing about
+  0.3); with DBC the point
   pressure above at the sensor moved h into the fluid. Sampled ``mean`` (the time average over
   the probe interval, dry instants at 0 Pa, missing as ``dry`` when the sensor was dry for more
   than half of it; the instantaneous value is kept as the raw series) or ``instant``.
@@ -156,9 +157,12 @@ class ProbeSampler:
         if self.sensors:
             s = list(self.sensors.values())
             start = np.cumsum([0] + [len(w.ids) for w in s])
+            force = (np.concatenate([w.force_ids for w in s]),
+                     np.concatenate([w.force_weights for w in s]),
+                     np.cumsum([0] + [len(w.force_ids) for w in s]))
             backend.set_sensors(np.concatenate([w.ids for w in s]),
                                 np.concatenate([w.weights for w in s]), start,
-                                [w.sample_point for w in s], [w.solid for w in s])
+                                [w.sample_point for w in s], [w.solid for w in s], force)
 
     def metadata(self, probe) -> dict:
         """What the result file records of how a probe measures (beyond its definition)."""
@@ -166,8 +170,9 @@ class ProbeSampler:
             return {}
         s = self.sensors[probe.name]
         if self.case.physics.boundary == "mdbc":
-            method = (f"mDBC interface pressure of {len(s.ids)} outer-layer wall particles, "
-                      f"weighted over the sensor's face (diameter {probe.diameter:g} m)")
+            method = (f"mDBC wall force: the fluid's normal force on the {len(s.ids)} wall "
+                      f"columns ({len(s.force_ids)} particles) under the sensor's face "
+                      f"(diameter {probe.diameter:g} m), weighted, over their area")
         else:
             method = (f"DBC: fluid Shepard pressure at the sensor moved h = {self.case.h:.4g} m "
                       "into the fluid along the wall normal (DualSPHysics practice)")

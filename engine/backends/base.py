@@ -153,21 +153,28 @@ class Backend:
         a["brow"][a["ids"][:nb]] = np.arange(nb)
         return a
 
-    def sensor_tables(self, ids, weights, start, points, solids) -> dict:
+    def sensor_tables(self, ids, weights, start, points, solids, force) -> dict:
         """Host arrays of the wall-pressure sensors (see ``set_sensors``): the ids of the
         boundary particles each reads (their rows follow from ``brow``), their weights and
-        offsets, the sample points as (x, y, z) columns, at their solids' poses (DBC reads the
-        fluid there; the points move with the solid); placeholders where the boundary method
-        reads no such thing."""
+        offsets, for the wetness and (``force``) for the force; the sample points as (x, y, z)
+        columns, at their solids' poses (DBC reads the fluid there; the points move with the
+        solid); placeholders where the boundary method reads no such thing."""
         n = len(start) - 1
         pts = np.array([self.point3(p) for p in points], np.float64).reshape(n, 3).T
         moving = self.motions is not None and any(s in self.motions.moving for s in solids)
         if self.features.boundary == "dbc" and moving:
             self.sensor_ref, self.sensor_solid = pts, np.asarray(solids, np.int64)
             pts = self._sensor_points()
+        force_ids, force_weights, force_start = force
         return {"ids": np.asarray(ids, np.int64) if len(ids) else np.zeros(1, np.int64),
                 "weights": np.asarray(weights, np.float64) if len(ids) else np.zeros(1),
-                "start": np.asarray(start, np.int64), "points": np.ascontiguousarray(pts)}
+                "start": np.asarray(start, np.int64),
+                "force_ids": (np.asarray(force_ids, np.int64) if len(force_ids)
+                              else np.zeros(1, np.int64)),
+                "force_weights": (np.asarray(force_weights, np.float64) if len(force_ids)
+                                  else np.zeros(1)),
+                "force_start": np.asarray(force_start, np.int64),
+                "points": np.ascontiguousarray(pts)}
 
     def wall_read_flags(self, ids, brow) -> np.ndarray:
         """mDBC: 1 in the rows (``brow``, host) of the boundary particles that the sensors read

@@ -177,13 +177,15 @@ class CpuBackend(Backend):
     def ids_host(self):
         return self.ids
 
-    def set_sensors(self, ids, weights, start, points, solids):
-        """Wall-pressure sensors: with mDBC, the boundary particles (ids) and weights sensor s
-        reads are ``ids[start[s]:start[s + 1]]``; with DBC, it reads the fluid at ``points[s]``
-        (on solid ``solids[s]``, whose motion carries it)."""
-        self.sensors = self.sensor_tables(ids, weights, start, points, solids)
+    def set_sensors(self, ids, weights, start, points, solids, force):
+        """Wall-pressure sensors: with mDBC, sensor s is wet by the boundary particles (ids)
+        and weights ``ids[start[s]:start[s + 1]]`` and reads the force on those of ``force``
+        (ids, weights, start) alike; with DBC, it reads the fluid at ``points[s]`` (on solid
+        ``solids[s]``, whose motion carries it)."""
+        self.sensors = self.sensor_tables(ids, weights, start, points, solids, force)
         if self.wall_read is not None:
-            self.wall_read[...] = self.wall_read_flags(ids, self.brow)
+            self.wall_read[...] = self.wall_read_flags(np.concatenate([ids, force[0]]),
+                                                       self.brow)
         n = len(start) - 1
         self.sensor_out = np.zeros((n, 2))
         self.sensor_acc = np.zeros((n, 3))
@@ -191,10 +193,11 @@ class CpuBackend(Backend):
     def sensors_now(self):
         """(pressure, wetness sum) of every sensor now (see interactions.sensor_at)."""
         g, s = self.grid, self.sensors
-        self.kernels.sensors_now(s["ids"], s["weights"], s["start"], s["points"], self.brow,
-                                 self.pos, self.rho, self.press, self._wall(self.rho_wall),
-                                 self._wall(self.wall_sum), self.fstart, g.nx, g.ny, g.nz,
-                                 self.params, self.sensor_out)
+        self.kernels.sensors_now(s["ids"], s["weights"], s["start"], s["force_ids"],
+                                 s["force_weights"], s["force_start"], s["points"], self.brow,
+                                 self.pos, self.vel, self.rho, self.press,
+                                 self._wall(self.wall_sum), self.normal,
+                                 self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out)
         return self.sensor_out.copy()
 
     def _wall(self, a):

@@ -107,12 +107,13 @@ def cpu_kernels(feat: Features) -> KernelSet:
         for k in range(zs.size):
             out[k] = point_sums_at(px, py, zs[k], pos, rho, press, fstart, nx, ny, nz, prm)[0]
 
-    def sensors_now(ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
-                    fstart, nx, ny, nz, prm, out):
+    def sensors_now(ids, weights, start, force_ids, force_weights, force_start, points, brow,
+                    pos, vel, rho, press, wall_sum, normal, fstart, nx, ny, nz, prm, out):
         """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``."""
         for s in range(out.shape[0]):
-            p, wet = sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall,
-                               wall_sum, fstart, nx, ny, nz, prm)
+            p, wet = sensor_at(s, ids, weights, start, force_ids, force_weights, force_start,
+                               points, brow, pos, vel, rho, press, wall_sum, normal, fstart,
+                               nx, ny, nz, prm)
             out[s, 0] = p
             out[s, 1] = wet
 

@@ -281,14 +281,15 @@ class CudaBackend(Backend):
     def ids_host(self):
         return self._read(self.ids)
 
-    def set_sensors(self, ids, weights, start, points, solids):
+    def set_sensors(self, ids, weights, start, points, solids, force):
         """As ``CpuBackend.set_sensors``; the tables and integrals live on the device."""
         cuda = self.cuda
         self.sensors = {k: cuda.to_device(v)
-                        for k, v in self.sensor_tables(ids, weights, start, points,
-                                                       solids).items()}
+                        for k, v in self.sensor_tables(ids, weights, start, points, solids,
+                                                       force).items()}
         if self.wall_read is not None:
-            self.wall_read.copy_to_device(self.wall_read_flags(ids, self._read(self.brow)))
+            self.wall_read.copy_to_device(self.wall_read_flags(np.concatenate([ids, force[0]]),
+                                                               self._read(self.brow)))
         n = len(start) - 1
         self.sensor_out = cuda.to_device(np.zeros((n, 2)))
         self.sensor_acc = cuda.to_device(np.zeros((n, 3)))
@@ -298,10 +299,10 @@ class CudaBackend(Backend):
 
     def _sensors_now(self, dt=0.0, wet_sum=0.0, accumulate=False):
         g, s = self.grid, self.sensors
-        wall = self.rho_wall if self.rho_wall is not None else self.rho
         wet = self.wall_sum if self.wall_sum is not None else self.rho
         self._go(self.kernels.sensors_now, self.sensor_out.shape[0], s["ids"], s["weights"],
-                 s["start"], s["points"], self.brow, self.pos, self.rho, self.press, wall, wet,
+                 s["start"], s["force_ids"], s["force_weights"], s["force_start"], s["points"],
+                 self.brow, self.pos, self.vel, self.rho, self.press, wet, self.normal,
                  self.fstart, g.nx, g.ny, g.nz, self.params, self.sensor_out, self.sensor_acc,
                  dt, wet_sum, accumulate)
 

@@ -136,15 +136,17 @@ def cuda_kernels(feat: Features) -> KernelSet:
             out[0, k] = sw
             out[1, k] = spw
 
-    def sensors_now(ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
-                    fstart, nx, ny, nz, prm, out, acc, dt, wet_sum, accumulate):
+    def sensors_now(ids, weights, start, force_ids, force_weights, force_start, points, brow,
+                    pos, vel, rho, press, wall_sum, normal, fstart, nx, ny, nz, prm, out, acc,
+                    dt, wet_sum, accumulate):
         """Every wall-pressure sensor now: ``out[s] = (pressure, wetness sum)``; with
         ``accumulate`` also its time integrals over the probe interval,
         ``acc[s] += dt (p if wet else 0, wet, 1)``, wet when the sum reaches ``wet_sum``."""
         s = cuda.grid(1)
         if s < out.shape[0]:
-            p, wet = sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall,
-                               wall_sum, fstart, nx, ny, nz, prm)
+            p, wet = sensor_at(s, ids, weights, start, force_ids, force_weights, force_start,
+                               points, brow, pos, vel, rho, press, wall_sum, normal, fstart,
+                               nx, ny, nz, prm)
             out[s, 0] = p
             out[s, 1] = wet
             if accumulate:

@@ -90,7 +90,7 @@ def compiled_physics(device, precision: str = "float64") -> dict:
 
 # Bound in the bodies' globals by particle_functions, per feature set (see separation_in):
 # the helpers, and the pair arithmetic's type with its literals (float32 or float64).
-separation = wall_contact_at = point_sums_at = shift_at = None
+separation = wall_contact_at = point_sums_at = shift_at = wall_normal_force_at = None
 REAL = ZERO = ONE = HALF = None
 
 
@@ -198,6 +198,57 @@ def point_sums_in(dim: int):
                         spw += vw * press[j]
         return sw, spw
     return point_sums_at
+
+
+def wall_force_in(dim: int, moving: bool):
+    """``wall_normal_force_at(b, pos, vel, rho, normal, fstart, nx, ny, nz, prm)`` for ``dim``
+    dimensions, with or without moving walls (compile-time constants of the closure, as
+    :func:`separation_in`)."""
+    DIM, MOVING = dim, moving
+    DY0, DY1 = (-1, 2) if dim == 3 else (0, 1)
+
+    def wall_normal_force_at(b, pos, vel, rho, normal, fstart, nx, ny, nz, prm):
+        """mDBC: the force of the fluid on boundary particle ``b`` into its wall, ``-F . n_b``
+        with ``n_b`` its unit normal: the reaction to the pair forces of Eq. 5 (pressure and
+        artificial viscosity) that ``b`` exerts on its fluid neighbours, from the densities
+        now [N in 3D, N/m in 2D]."""
+        h, eta2, mass, support2 = REAL(prm.h), REAL(prm.eta2), REAL(prm.mass), REAL(prm.support2)
+        inv_h, grad_coef = REAL(prm.inv_h), REAL(prm.grad_coef)
+        b_coef, inv_rho0 = REAL(prm.b_coef), REAL(prm.inv_rho0)
+        xb, zb = pos[0, b], pos[DIM - 1, b]
+        yb = pos[1, b] if DIM == 3 else 0.0
+        vxb = vel[0, b] if MOVING else ZERO
+        vzb = vel[DIM - 1, b] if MOVING else ZERO
+        vyb = vel[1, b] if MOVING and DIM == 3 else ZERO
+        rhob = rho[b]
+        inv_rhob = ONE / rhob
+        pb = tait_pressure(rhob, b_coef, inv_rho0)
+        fx = fy = fz = ZERO
+        cx, cy, cz, ox, oy, oz = point_cell(xb, yb, zb, nx, ny, nz, prm)
+        for dz in range(-1, 2):
+            for dy in range(DY0, DY1):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, ox, oy, oz, nx, ny, prm.cell,
+                                   prm.support2)
+                for j in range(fstart[lo], fstart[hi]):
+                    rx, ry, rz, r2 = separation(xb, yb, zb, pos, j)
+                    if r2 >= support2:
+                        continue
+                    fac = wendland_grad_factor(math.sqrt(r2) * inv_h, grad_coef)
+                    vdotr = (vxb - vel[0, j]) * rx + (vzb - vel[DIM - 1, j]) * rz
+                    if DIM == 3:
+                        vdotr += (vyb - vel[1, j]) * ry
+                    rhoj = rho[j]
+                    visc = artificial_viscosity(vdotr, r2, h, REAL(prm.alpha_c0_bound),
+                                                HALF * (rhob + rhoj), eta2)
+                    sf = mass * momentum_factor(pb, tait_pressure(rhoj, b_coef, inv_rho0),
+                                                inv_rhob, ONE / rhoj, visc, mass, fac)
+                    fx += sf * rx
+                    fy += sf * ry
+                    fz += sf * rz
+        nxb, nzb = normal[0, b], normal[DIM - 1, b]
+        nyb = normal[1, b] if DIM == 3 else ZERO
+        return -(fx * nxb + fy * nyb + fz * nzb) / math.sqrt(nxb * nxb + nyb * nyb + nzb * nzb)
+    return wall_normal_force_at
 
 
 def particle_functions(feat: Features, physics: dict, device, pair_device=None) -> dict:
@@ -505,23 +556,25 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         eps = -(drho[b] / rho[b]) * dt
         rho[b] = max(rho_n[b] * (2.0 - eps) / (2.0 + eps), prm.rho0)
 
-    def sensor_at(s, ids, weights, start, points, brow, pos, rho, press, rho_wall, wall_sum,
-                  fstart, nx, ny, nz, prm):
-        """Wall-pressure sensor ``s`` now: ``(pressure, wetness sum)``. mDBC: the weighted
-        interface pressure of its wall particles (``ids`` from ``start[s]`` to
-        ``start[s + 1]``, in rows ``brow[id]``) and the weighted fluid kernel sum at their
-        ghosts; DBC: the Shepard pressure and kernel sum of the fluid at its sample point
+    def sensor_at(s, ids, weights, start, force_ids, force_weights, force_start, points, brow,
+                  pos, vel, rho, press, wall_sum, normal, fstart, nx, ny, nz, prm):
+        """Wall-pressure sensor ``s`` now: ``(pressure, wetness sum)`` (engine.sensors). mDBC:
+        the weighted normal force on the wall columns under its face (``force_ids`` from
+        ``force_start[s]``, in rows ``brow[id]``, weights over the columns' areas) and the
+        weighted fluid kernel sum at the ghosts of its outer-layer particles (``ids`` from
+        ``start[s]``); DBC: the Shepard pressure and kernel sum of the fluid at its sample point
         ``points[:, s]``."""
         if DBC:
             sw, spw = point_sums_at(points[0, s], points[1, s], points[2, s], pos, rho, press,
                                     fstart, nx, ny, nz, prm)
             return (spw / sw if sw > 0.0 else 0.0), sw
         p = 0.0
+        for k in range(force_start[s], force_start[s + 1]):
+            p += force_weights[k] * wall_normal_force_at(brow[force_ids[k]], pos, vel, rho,
+                                                         normal, fstart, nx, ny, nz, prm)
         wet = 0.0
         for k in range(start[s], start[s + 1]):
-            b = brow[ids[k]]
-            p += weights[k] * tait_pressure(rho_wall[b], prm.b_coef, prm.inv_rho0)
-            wet += weights[k] * wall_sum[b]
+            wet += weights[k] * wall_sum[brow[ids[k]]]
         return p, wet
 
     def move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal):
@@ -566,6 +619,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     build(wall_contact_in(DIM, NOPEN))
     build(point_sums_in(DIM))
     build(shift_in(DIM))
+    build(wall_force_in(DIM, MOVING), pair_device)
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),

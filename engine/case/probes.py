@@ -38,9 +38,9 @@ class KineticEnergyProbe(StrictModel):
 class WallPressureProbe(StrictModel):
     """Pressure on a solid's surface, where a physical sensor sits (docs/validation.md).
 
-    With mDBC it reads the wall itself: the pressure at the interface points of the wall's
-    outer layer (the ghost-node fit of Eqs. 9-12 read on the surface), averaged over the
-    sensor's face and linearly interpolated across one spacing at its rim; with DBC, which has
+    With mDBC it reads the wall itself: the fluid's normal force on the wall particles under
+    the sensor over the area they stand for (engine.sensors), averaged over the sensor's face
+    and linearly interpolated across one spacing at its rim; with DBC, which has
     no pressure on the surface, it reads the fluid (Shepard) at the sensor moved h into the
     fluid along the wall's normal, as DualSPHysics does, and says so in the result."""
     type: Literal["wall_pressure"] = "wall_pressure"

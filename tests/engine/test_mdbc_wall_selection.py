@@ -74,7 +74,9 @@ def test_a_wall_particle_a_sensor_reads_gets_its_density_every_step():
     skipped = np.nonzero((lean.rho[:nb] != full.rho[:nb]) & (full.wall_sum > 0))[0][:5]
     assert len(skipped) == 5
     ids = lean.ids[skipped]
-    lean.set_sensors(ids, np.full(5, 0.2), [0, 5], [[0.0, 0.0]], [0])
+    # Two read for the sensor's wetness, three for its force: both kinds are kept current.
+    lean.set_sensors(ids[:2], np.full(2, 0.5), [0, 2], [[0.0, 0.0]], [0],
+                     (ids[2:], np.full(3, 1 / 3), [0, 3]))
     _advance(lean, 1, t)
     _advance(full, 1, t)
     rows = lean.brow[ids]

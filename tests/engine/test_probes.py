@@ -91,24 +91,22 @@ def test_pressure_probe_reports_missing_samples_with_a_reason(tmp_path):
 
 
 def test_wall_pressure_probe_reads_hydrostatics_on_the_wall_within_1_percent(tmp_path):
-    # Sensors on the side wall itself (x = 0) and a 5 cm sensor on the bed, mDBC's interface
-    # pressure averaged over each probe interval, against rho g (H - z) at the sensor: the
-    # mean over the second half of 2 s (after the acoustic start-up has rung down) within 1 %
-    # of rho g H. At coefsound 20: at coefsound 10 the weakly compressible column's own
-    # pressure, which the sensors reproduce (the fluid's Shepard probe beside them reads the
-    # same to 0.1 %), is 1.7 % of rho g H above hydrostatics at the bed, an error of weak
-    # compressibility that falls as 1/coefsound^2 (docs/validation.md, "Wall pressure").
+    # Sensors on the side wall itself (x = 0) and a 5 cm sensor on the bed, mDBC's wall force
+    # averaged over each probe interval, against rho g (H - z) at the sensor: the mean over
+    # the second half of 2 s (after the acoustic start-up has rung down) within 1 % of rho g H
+    # (they read within 0.25 %). At the default coefsound 10: the force on the bed is the
+    # column's weight, whatever the weakly compressible column's own pressure (1.7 % above
+    # hydrostatics at the bed, which the interface pressure read before reproduced).
     probes = [{"type": "wall_pressure", "name": f"w{k}", "position": [0.0, z]}
               for k, z in enumerate(WALL_Z)]
     probes += [{"type": "wall_pressure", "name": "bed", "position": [0.3, 0.0],
                 "diameter": 0.05}]
-    case = tank_2d(dp=0.02, depth=H, boundary="mdbc", end=2.0, probes=probes,
-                   sound_speed={"coefsound": 20.0})
+    case = tank_2d(dp=0.02, depth=H, boundary="mdbc", end=2.0, probes=probes)
     Simulation(case, tmp_path).run()
     with h5py.File(tmp_path / "result.h5") as f:
         for name, z in [(f"w{k}", z) for k, z in enumerate(WALL_Z)] + [("bed", 0.0)]:
             g = f[f"probes/{name}"]
-            assert g.attrs["units"] == "Pa" and "mDBC interface pressure" in g.attrs["method"]
+            assert g.attrs["units"] == "Pa" and "mDBC wall force" in g.attrs["method"]
             t, p, raw = g["time"][...], g["value"][...], g["raw"][...]
             late = t > 1.0
             assert np.all(g["status"][...][late] == 0)
