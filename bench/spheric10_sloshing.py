@@ -11,7 +11,10 @@ cost (placing them twice a step, re-sorting them into cells).
 
     python bench/spheric10_sloshing.py [--dp 0.004] [--methods dbc,mdbc] [--t-end 7.6]
         [--threads 2] [--out runs/spheric10] [--plot docs/spheric10_sensor1.png]
-        [--cost-span 0.5] [--c0 22.3]
+        [--cost-span 0.5] [--c0 22.3] [--reuse]
+
+``--reuse`` takes a method's finished run from its folder (its ``report.json``) instead of
+running it again: runs made side by side, one method each, are then tabled and plotted together.
 
 ``--c0`` sets the speed of sound [m/s] (default: the preset's, 10 sqrt(g H) from the 0.093 m
 fill, 9.55 m/s): what a stiffer fluid does to the impact peaks, at a proportionally smaller dt.
@@ -20,8 +23,10 @@ fill, 9.55 m/s): what a stiffer fluid does to the impact peaks, at a proportiona
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -46,6 +51,12 @@ def run(method, dp, t_end, threads, folder, fixed=False, c0=None):
     return Simulation(case, folder, threads=threads).run()
 
 
+def finished(folder: Path):
+    """The report of the finished run in ``folder``, or None."""
+    path = folder / "report.json"
+    return SimpleNamespace(**json.loads(path.read_text())) if path.exists() else None
+
+
 def ms_per_step(report) -> float:
     return 1e3 * report.run_time_s / max(report.steps, 1)
 
@@ -60,6 +71,7 @@ def main(argv=None):
     ap.add_argument("--plot", default=None)
     ap.add_argument("--cost-span", type=float, default=0.0)
     ap.add_argument("--c0", type=float, default=None)
+    ap.add_argument("--reuse", action="store_true")
     args = ap.parse_args(argv)
     results = []
     print("| method | dp [m] | t_exp [s] | t [s] | dt [ms] | p_exp [Pa] | p [Pa] | dp [%] | "
@@ -67,7 +79,8 @@ def main(argv=None):
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
         folder = Path(args.out) / f"{method}_dp{args.dp:g}{f'_c{args.c0:g}' if args.c0 else ''}"
-        report = run(method, args.dp, args.t_end, args.threads, folder, c0=args.c0)
+        report = (args.reuse and finished(folder)) or run(method, args.dp, args.t_end,
+                                                          args.threads, folder, c0=args.c0)
         c = compare_with_reference(folder, "spheric_test10", "sensor1", span=SPAN)
         label = method + (f" c0 {args.c0:g}" if args.c0 else "")
         results.append((method, c, report))
