@@ -1,18 +1,25 @@
 """CPU throughput: particle-steps per second, microseconds per particle-step, pair interactions.
 
     python bench/throughput.py [--quick] [--threads 1,2] [--repeats 3]
+        [--sections dbc,mdbc,rolling]
 
 Each figure is the median of ``--repeats`` timed runs of a fixed number of symplectic steps (two
 force evaluations each) after the kernels are compiled and warmed up; probes and output are not
 included. Full physics: Wendland, Tait, artificial viscosity, Fourtakas density diffusion, DBC
-(and mDBC for the mDBC/DBC ratio). Run it on an idle machine: it prints the load average first.
+(and mDBC for the mDBC/DBC ratio). ``rolling``: the SPHERIC 10 tank at dp = 0.004 m rolling with
+its measured angle against the same tank held fixed, DBC and mDBC, time per step of each, the
+rolling and fixed runs alternating so that a drift of the machine reaches both. Run it on an
+idle machine: it prints the load average first.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import statistics
 import sys
+import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
@@ -46,6 +53,40 @@ def cases(quick: bool):
     return main, series
 
 
+def sloshing(boundary, fixed):
+    data = preset_dict("spheric_test10_sloshing")
+    tank = dict(data["geometry"]["solids"][0], motion=None) if fixed else None
+    return case_from_dict(apply_overrides(data, {
+        "resolution": {"dp": 0.004}, "physics": {"boundary": boundary},
+        **({"geometry": {"solids": [tank]}} if fixed else {})}))
+
+
+def rolling_cost(threads, repeats, steps=150):
+    """Rolling / fixed time per step of the SPHERIC 10 tank, per method and thread count."""
+    print("\nMoving walls: SPHERIC 10 tank at dp = 0.004 m, rolling against held fixed\n"
+          "| method | threads | particles | rolling ms/step | fixed ms/step | ratio |\n"
+          "|---|---|---|---|---|---|")
+    for boundary in ("dbc", "mdbc"):
+        for t in threads:
+            runs = {fixed: make(sloshing(boundary, fixed), threads=t) for fixed in (False, True)}
+            clocks = {fixed: (math.inf, 0.0) for fixed in runs}      # (dt_next, t) of each
+            walls = {False: [], True: []}
+            for k in range(repeats + 1):       # the first round compiles and warms up
+                for fixed, b in runs.items():
+                    dt_next, now = clocks[fixed]
+                    t0 = time.perf_counter()
+                    for _ in range(steps):
+                        out = b.step(dt_next, 0.0, now)
+                        dt_next, now = out.dt_next, now + out.dt
+                    if k:
+                        walls[fixed].append(time.perf_counter() - t0)
+                    clocks[fixed] = dt_next, now
+            ms = {k: 1e3 * statistics.median(v) / steps for k, v in walls.items()}
+            n = runs[False].nb + runs[False].nfa
+            print(f"| {boundary} | {t} | {n:,} | {ms[False]:.3f} | {ms[True]:.3f} | "
+                  f"{ms[False] / ms[True]:.3f} |", flush=True)
+
+
 def array_bytes(b) -> int:
     import numpy as np
     return sum(v.nbytes for v in vars(b).values() if isinstance(v, np.ndarray))
@@ -73,11 +114,21 @@ def main():
     ap.add_argument("--quick", action="store_true", help="two cases and a short series")
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--sections", default="dbc,mdbc,rolling")
     args = ap.parse_args()
     threads = [int(t) for t in args.threads.split(",")]
+    sections = args.sections.split(",")
     print(f"load average before: {load_average():.2f}; cores: {os.cpu_count()}; "
           f"figures are medians of {args.repeats} runs")
-    main_cases, series = cases(args.quick)
+    if "dbc" in sections:
+        dbc_and_mdbc(threads, args.repeats, args.quick, "mdbc" in sections)
+    if "rolling" in sections:
+        rolling_cost(threads, args.repeats)
+    print(f"\nload average after: {load_average():.2f}")
+
+
+def dbc_and_mdbc(threads, repeats, quick, with_mdbc):
+    main_cases, series = cases(quick)
     head = ("| case | particles | fluid | threads | particle-steps/s | us/particle-step | "
             "pair interactions/s | array bytes/particle | vs DualSPHysics (1 thread) |\n"
             "|---|---|---|---|---|---|---|---|---|")
@@ -85,19 +136,20 @@ def main():
     results = {}
     for label, c, steps in main_cases + series:
         for t in threads:
-            r = measure(label, c, steps, t, args.repeats)
+            r = measure(label, c, steps, t, repeats)
             results[(label, t)] = r
             print(row(r, DUALSPHYSICS.get(label)), flush=True)
+    if not with_mdbc:
+        return
     print("\nmDBC / DBC run time per step (same case, same threads)")
     for label, c, steps in main_cases:
         for t in threads:
             mdbc = measure(label, c.model_copy(update={
                 "physics": c.physics.model_copy(update={"boundary": "mdbc"})}), steps, t,
-                args.repeats)
+                repeats)
             ratio = results[(label, t)]["rate"] / mdbc["rate"]
             print(f"| {label} | {t} thread(s) | mDBC {mdbc['rate']:,.0f} particle-steps/s | "
                   f"mDBC/DBC time ratio {ratio:.2f} |", flush=True)
-    print(f"\nload average after: {load_average():.2f}")
 
 
 if __name__ == "__main__":

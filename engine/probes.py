@@ -170,9 +170,10 @@ class ProbeSampler:
             return {}
         s = self.sensors[probe.name]
         if self.case.physics.boundary == "mdbc":
-            method = (f"mDBC wall force: the fluid's normal force on the {len(s.ids)} wall "
-                      f"columns ({len(s.force_ids)} particles) under the sensor's face "
-                      f"(diameter {probe.diameter:g} m), weighted, over their area")
+            method = (f"mDBC wall force: the fluid's normal force on the wall under the "
+                      f"sensor's face (diameter {probe.diameter:g} m) over its area: "
+                      f"{len(s.force_ids)} wall particles in columns behind {len(s.ids)} "
+                      "outer-layer particles, weighted")
         else:
             method = (f"DBC: fluid Shepard pressure at the sensor moved h = {self.case.h:.4g} m "
                       "into the fluid along the wall normal (DualSPHysics practice)")

@@ -32,6 +32,8 @@ from engine.geometry.facets import nearest_facet
 
 SURFACE_TOLERANCE = 0.5     # dp: how far off the wetted surface a sensor may be given
 ALIGNED = np.cos(np.radians(45.0))
+# A column's particles share its head's normal (parallel layers); an edge's diagonal ones do not.
+PARALLEL = np.cos(np.radians(15.0))
 
 
 @dataclass
@@ -70,7 +72,7 @@ def _weights(case: Case, probe: WallPressureProbe, point, normal, particles):
 
 def _columns(case: Case, particles, ids, weights):
     """The wall particles behind each outer-layer particle ``ids[k]`` (same solid, normal
-    within 45 degrees, within dp/2 of its line along the normal, no more than the wall's
+    within 15 degrees, within dp/2 of its line along the normal, no more than the wall's
     layers deep), each with ``weights[k] / dp^(dim-1)``."""
     dp, bnd = case.dp, np.nonzero(particles.layer >= 0)[0]
     pos, n = particles.position[bnd], particles.normal[bnd]
@@ -81,7 +83,7 @@ def _columns(case: Case, particles, ids, weights):
         off = particles.position[c] - pos
         depth = off @ nc
         lateral = np.linalg.norm(off - depth[:, None] * nc, axis=1)
-        member = ((particles.solid[bnd] == particles.solid[c]) & (unit @ nc >= ALIGNED - 1e-9)
+        member = ((particles.solid[bnd] == particles.solid[c]) & (unit @ nc >= PARALLEL)
                   & (lateral < 0.5 * dp - 1e-9 * dp) & (depth > -1e-9 * dp)
                   & (depth < case.boundary_layers * dp))
         col_ids.append(bnd[member])

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import h5py
+import numba
 import numpy as np
 import pytest
 
@@ -28,6 +29,9 @@ from engine.run import Callbacks, Simulation, make_backend
 from tests.engine.cases import preset, rolling_tank, tamper_at, tank_2d
 
 STEPS = 3
+# The rolling tank's steps: the simulator runs a Python thread per particle, 4-5 s a step of
+# this tank (300 steps took 23 minutes here and agreed to 1e-10); the device does 300 at once.
+ROLL_STEPS = 30 if numba.config.ENABLE_CUDASIM else 300
 
 
 def tank_3d(boundary="mdbc"):
@@ -176,15 +180,15 @@ def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
     # A small closed tank rolling 20 degrees at 10 Hz about its bottom centre, mDBC: the walls'
     # re-sort and placement run on the device. The domain puts a cell edge 1 mm below the
     # bottom wall's outer row, so within 30 steps (under 4 degrees: the wall speed limits dt)
-    # about 25 walls change cell. In float64 both backends round the same sums in different
-    # orders (1e-16 each).
+    # about 25 walls change cell, and more over the device's 300. In float64 both backends
+    # round the same sums in different orders (1e-16 each).
     case = rolling_tank(domain={"min": [-0.22, -0.1135], "max": [0.22, 0.25]})
     cpu, gpu = _pair(case)
     nb = cpu.nb
     cell_at_start = dict(zip(cpu.ids[:nb].tolist(), cpu.keys[:nb].tolist()))
     dt_c = dt_g = math.inf
     t = 0.0
-    for _ in range(30):
+    for _ in range(ROLL_STEPS):
         out_c, out_g = cpu.step(dt_c, 0.0, t), gpu.step(dt_g, 0.0, t)
         t += out_c.dt
         dt_c, dt_g = out_c.dt_next, out_g.dt_next

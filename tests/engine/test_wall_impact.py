@@ -82,3 +82,25 @@ def test_a_wall_reaching_water_across_a_gap_reads_the_water_hammer_not_more(tmp_
     wet = np.isfinite(p)
     assert wet.any() and not wet[0]                 # dry until the water is within reach
     assert 0.8 * p_wave < np.nanmax(p) < 1.3 * p_wave
+
+
+@pytest.mark.parametrize("diameter", [0.0, 0.05])
+def test_a_wall_sensor_reads_the_whole_wall_behind_its_face(diameter):
+    # On a tank's side wall (x = 0, layers at x = -dp/2, -3dp/2, ...), between two rows of
+    # wall particles: every layer of those rows is read, nothing of the bed's layers or of
+    # the corner, and each layer's weights add up to 1/dp (one spacing of wall).
+    from engine.geometry import build_particles
+    from engine.sensors import wall_sensor
+    from tests.engine.cases import tank_2d
+    case = tank_2d(dp=0.02, boundary="mdbc", probes=[
+        {"type": "wall_pressure", "name": "side", "position": [0.0, 0.152],
+         "diameter": diameter}])
+    particles = build_particles(case)
+    s = wall_sensor(case, 0, particles)
+    pos = particles.position[s.force_ids]
+    rows = np.unique(np.round(particles.position[s.ids][:, 1], 9))
+    assert np.all(pos[:, 0] < 0) and np.all(np.isin(np.round(pos[:, 1], 9), rows))
+    layers = np.unique(np.round(pos[:, 0], 9))
+    assert len(layers) == case.boundary_layers
+    assert len(s.force_ids) == case.boundary_layers * len(rows)
+    assert s.force_weights.sum() == pytest.approx(case.boundary_layers / case.dp, rel=1e-12)
