@@ -38,16 +38,21 @@ from engine.run import Simulation  # noqa: E402
 SPAN = (2.0, 7.6)
 
 
-def run(method, dp, t_end, threads, folder, fixed=False, c0=None):
-    extra = {"fluid": {"sound_speed": {"c0": c0}}} if c0 else {}
+def sloshing_case(method, dp, fixed=False, **overrides):
+    """The preset at ``dp`` with ``method``; ``fixed``: its tank held still (no motion)."""
     if fixed:
         tank = dict(preset_dict("spheric_test10_sloshing")["geometry"]["solids"][0])
         tank["motion"] = None
-        extra["geometry"] = {"solids": [tank]}
-    case = preset_case("spheric_test10_sloshing", resolution={"dp": dp},
-                       physics={"boundary": method},
-                       time={"end": t_end, "output_interval": max(t_end / 4, 0.05)},
-                       output={"vtk": False}, **extra)
+        overrides["geometry"] = {"solids": [tank]}
+    return preset_case("spheric_test10_sloshing", resolution={"dp": dp},
+                       physics={"boundary": method}, **overrides)
+
+
+def run(method, dp, t_end, threads, folder, fixed=False, c0=None):
+    extra = {"fluid": {"sound_speed": {"c0": c0}}} if c0 else {}
+    case = sloshing_case(method, dp, fixed,
+                         time={"end": t_end, "output_interval": max(t_end / 4, 0.05)},
+                         output={"vtk": False}, **extra)
     return Simulation(case, folder, threads=threads).run()
 
 

@@ -26,6 +26,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import numba  # noqa: E402
 
 from bench._common import load_average, make, pair_count, time_steps  # noqa: E402
+from bench.spheric10_sloshing import sloshing_case  # noqa: E402
 from engine.case import apply_overrides, case_from_dict  # noqa: E402
 from engine.presets import preset_dict  # noqa: E402
 
@@ -53,14 +54,6 @@ def cases(quick: bool):
     return main, series
 
 
-def sloshing(boundary, fixed):
-    data = preset_dict("spheric_test10_sloshing")
-    tank = dict(data["geometry"]["solids"][0], motion=None) if fixed else None
-    return case_from_dict(apply_overrides(data, {
-        "resolution": {"dp": 0.004}, "physics": {"boundary": boundary},
-        **({"geometry": {"solids": [tank]}} if fixed else {})}))
-
-
 def rolling_cost(threads, repeats, steps=150):
     """Rolling / fixed time per step of the SPHERIC 10 tank, per method and thread count."""
     print("\nMoving walls: SPHERIC 10 tank at dp = 0.004 m, rolling against held fixed\n"
@@ -68,7 +61,8 @@ def rolling_cost(threads, repeats, steps=150):
           "|---|---|---|---|---|---|")
     for boundary in ("dbc", "mdbc"):
         for t in threads:
-            runs = {fixed: make(sloshing(boundary, fixed), threads=t) for fixed in (False, True)}
+            runs = {fixed: make(sloshing_case(boundary, 0.004, fixed), threads=t)
+                    for fixed in (False, True)}
             clocks = {fixed: (math.inf, 0.0) for fixed in runs}      # (dt_next, t) of each
             walls = {False: [], True: []}
             for k in range(repeats + 1):       # the first round compiles and warms up
