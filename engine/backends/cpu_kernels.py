@@ -24,6 +24,18 @@ PHYSICS = {precision: compiled_physics(njit(cache=True), precision)
 # reaches the corrector's check.
 FAST = {"contract", "arcp", "nsz", "afn"}
 
+# The wall loops' work sits in the wet walls, which are sorted by cell and so bunched together;
+# prange hands each thread one contiguous range, so two threads split it unevenly. Walking the
+# walls as SPREAD interleaved runs gives every thread its share of each part of the wall.
+SPREAD = 64
+
+
+@njit(cache=True, inline="always")
+def spread_wall(k, rows):
+    """The ``k``-th wall of the interleaved walk over ``SPREAD`` runs of ``rows`` walls each
+    (it may be past the last wall: the caller skips those)."""
+    return (k % SPREAD) * rows + k // SPREAD
+
 
 # The per-particle bodies the loops call: bound per feature set by ``specialise``.
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
@@ -62,15 +74,21 @@ def cpu_kernels(feat: Features) -> KernelSet:
         return math.sqrt(amax), math.sqrt(vmax), rmax
 
     def boundary_continuity(pos, vel, nb, keys, fstart, nx, ny, prm, drho):
-        for b in prange(nb):
-            boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho)
+        rows = -(-nb // SPREAD)
+        for k in prange(SPREAD * rows):
+            b = spread_wall(k, rows)
+            if b < nb:
+                boundary_continuity_at(b, pos, vel, keys, fstart, nx, ny, prm, drho)
 
     def mdbc_ghost_density(pos, rho, rho_wall, wall_sum, nb, normal, keys, fstart, nx, ny, nz,
                            prm, wall_read, everywhere):
         """mDBC densities of the boundary particles: of every one if ``everywhere``, else of
         those the step's forces can read and those a sensor reads (``wall_read``)."""
-        for b in prange(nb):
-            if wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read, everywhere):
+        rows = -(-nb // SPREAD)
+        for k in prange(SPREAD * rows):
+            b = spread_wall(k, rows)
+            if b < nb and wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read,
+                                                 everywhere):
                 mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny,
                                       nz, prm)
 

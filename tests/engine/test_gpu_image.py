@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from tests.cuda_sim.one_core import pin_to_one_core
 
 ROOT = Path(__file__).resolve().parents[2]
 IMAGE_PYTHON = "3.12"   # the image's CPython (KINDS.md: 3.12.3)
@@ -29,8 +29,9 @@ def _python():
     return sys._base_executable, f"{sys.version_info.major}.{sys.version_info.minor}"
 
 
-def _run(cmd, env, timeout):
-    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+def _run(cmd, env, timeout, **kwargs):
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout,
+                       **kwargs)
     assert r.returncode == 0, f"{cmd}: {r.stdout[-4000:]}{r.stderr[-3000:]}"
     return r.stdout
 
@@ -51,7 +52,8 @@ def test_the_gpu_check_runs_on_the_gpu_images_packages_plus_the_wheels(tmp_path)
         **env, "PY": py, "OUT": str(out), "GPU_CHECK_WHEELS": str(wheels),
         "GPU_CHECK_SITE": str(tmp_path / "site"), "GPU_CHECK_TINY": "1",
         # Room for the simulator on a loaded machine (its speed varies several-fold).
-        "GPU_CHECK_BUDGET_S": "2400", "NUMBA_ENABLE_CUDASIM": "1"}, 2700)
+        "GPU_CHECK_BUDGET_S": "2400", "NUMBA_ENABLE_CUDASIM": "1"}, 2700,
+        preexec_fn=pin_to_one_core)
     head = (out / "headline.log").read_text().splitlines()
     assert head[0].startswith(f"Python {version}.") and "numba-cuda 0.30.4" in head[0]
     assert head[1].startswith("device: CUDA simulator")
