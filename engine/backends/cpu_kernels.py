@@ -31,6 +31,12 @@ SPREAD = 64
 
 
 @njit(cache=True, inline="always")
+def spread_rows(nb):
+    """Walls per run of the interleaved walk over ``nb`` walls (the last run may be short)."""
+    return -(-nb // SPREAD)
+
+
+@njit(cache=True, inline="always")
 def spread_wall(k, rows):
     """The ``k``-th wall of the interleaved walk over ``SPREAD`` runs of ``rows`` walls each
     (it may be past the last wall: the caller skips those)."""
@@ -74,7 +80,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
         return math.sqrt(amax), math.sqrt(vmax), rmax
 
     def boundary_continuity(pos, vel, nb, keys, fstart, nx, ny, prm, drho):
-        rows = -(-nb // SPREAD)
+        rows = spread_rows(nb)
         for k in prange(SPREAD * rows):
             b = spread_wall(k, rows)
             if b < nb:
@@ -84,7 +90,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
                            prm, wall_read, everywhere):
         """mDBC densities of the boundary particles: of every one if ``everywhere``, else of
         those the step's forces can read and those a sensor reads (``wall_read``)."""
-        rows = -(-nb // SPREAD)
+        rows = spread_rows(nb)
         for k in prange(SPREAD * rows):
             b = spread_wall(k, rows)
             if b < nb and wall_density_needed_at(b, pos, keys, fstart, nx, ny, prm, wall_read,

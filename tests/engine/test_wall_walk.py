@@ -6,12 +6,12 @@ from collections import Counter
 
 import pytest
 
-from engine.backends.cpu_kernels import SPREAD, spread_wall
+from engine.backends.cpu_kernels import SPREAD, spread_rows, spread_wall
 
 
 @pytest.mark.parametrize("nb", [0, 1, 7, SPREAD - 1, SPREAD, SPREAD + 1, 1000, 24463])
 def test_the_interleaved_walk_reaches_every_wall_once(nb):
-    rows = -(-nb // SPREAD)
+    rows = spread_rows(nb)
     seen = Counter(b for b in (spread_wall(k, rows) for k in range(SPREAD * rows)) if b < nb)
     assert sorted(seen) == list(range(nb)) and set(seen.values()) <= {1}
 
@@ -19,7 +19,7 @@ def test_the_interleaved_walk_reaches_every_wall_once(nb):
 def test_each_half_of_the_walk_covers_every_part_of_the_wall():
     # prange gives two threads the two halves of k: each must hold walls from every run.
     nb = 24463
-    rows = -(-nb // SPREAD)
+    rows = spread_rows(nb)
     half = SPREAD * rows // 2
     for ks in (range(half), range(half, SPREAD * rows)):
         runs = {spread_wall(k, rows) // rows for k in ks if spread_wall(k, rows) < nb}
