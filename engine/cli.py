@@ -28,7 +28,8 @@ def _memory_estimate(case, counts) -> int:
     from engine.neighbours import make_grid
     dim = case.dimension
     f = 4 if case.physics.precision == "float32" else 8
-    n, nf = counts["total"], counts["fluid"]
+    free = counts.get("buffer", 0) + counts.get("headroom", 0)
+    n, nf = counts["total"] + counts.get("headroom", 0), counts["fluid"] + free
     per_all = 8 * dim + f * dim + 3 * f + 8 + 8 + 8     # pos, vel, rho/press/drho, rho_n, ids, keys
     per_fluid = 8 * dim + 2 * f * dim + f + 1 + 8        # pos_n, vel_n/acc, vrate, status, order
     mdbc = 8 * dim * (n - nf) if case.physics.boundary == "mdbc" else 0
@@ -43,13 +44,18 @@ def cmd_check(args) -> int:
     mem = _memory_estimate(case, p.counts)
     print(f"case {case.name!r}: {case.dimension}D, dp = {case.dp} m, h = {case.h:.4g} m, "
           f"c0 = {case.c0:.4g} m/s, boundary {case.physics.boundary}")
-    print(f"particles: {p.counts['total']:,} ({p.counts['fluid']:,} fluid, "
+    buffer = f"{p.counts['buffer']:,} buffer, " if p.counts["buffer"] else ""
+    print(f"particles: {p.counts['total']:,} ({p.counts['fluid']:,} fluid, {buffer}"
           f"{p.counts['boundary']:,} boundary in {case.boundary_layers} layers)")
     for i, n in enumerate(p.counts["fluid_regions"]):
         print(f"  fluid region {i}: {n:,}")
     for i, n in enumerate(p.counts["solids"]):
         s = case.geometry.solids[i]
         print(f"  solid {i} ({s.type} {s.name!r}): {n:,}")
+    if case.open_boundaries is not None:
+        zones = ", ".join(f"{z.type} {z.name!r}" for z in case.open_boundaries.zones)
+        print(f"open boundaries ({zones}): {p.counts['buffer']:,} buffer particles; "
+              f"{p.counts['headroom']:,} free slots for the inflow (headroom)")
     print(f"memory estimate: {mem / 2**20:.1f} MiB")
     from engine.guards import case_warnings
     for warning in case_warnings(case):

@@ -9,7 +9,8 @@ Layout (format ``sph-service-result``, version 1; units in ``units`` attributes)
   ``velocity`` (n, dim) [m/s], ``density`` [kg/m^3], ``pressure`` [Pa], ``kind`` (0 boundary,
   1 fluid), ``id`` (particle id, stable through the run); runs with moving solids add
   ``normal`` for the boundary particles (the first ``n_boundary`` rows), turned with them; mDBC
-  runs add ``wall_pressure`` [Pa]
+  runs add ``wall_pressure`` [Pa]; runs with open boundaries add ``zone`` (0 fluid, k + 1 a
+  buffer particle of zone k of ``open_boundaries.zones``)
   for the boundary particles (the first ``n_boundary`` rows): the pressure on the wall surface
   at each particle's interface point, from the same ghost-node fit as its own density.
 - ``/probes/<name>``: attributes ``type``, ``units``, ``definition`` (JSON), ``status_codes``

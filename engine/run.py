@@ -29,11 +29,12 @@ import numpy as np
 from engine import __version__
 from engine.backends.interactions import LEFT_DOMAIN, NOT_FINITE, RHO_OUT
 from engine.backends.features import Features
-from engine.case import Case, case_from_dict
+from engine.case import Case, CaseError, case_from_dict
 from engine.eos import tait_b
 from engine.geometry import BOUNDARY, FLUID, build_particles
 from engine.guards import RunGuards, run_warnings
 from engine.io_hdf5 import assemble_result, frame_file, write_frame_file
+from engine.open_boundaries import ledger, storage_full_message
 from engine.probes import STATUS, ProbeSampler, write_probes_csv
 
 REASONS = {RHO_OUT: "density", LEFT_DOMAIN: "domain"}
@@ -98,15 +99,19 @@ class Report:
     inside_solid_depth_max: float = 0.0    # the deepest of them behind its wall [dp]
     mach_max: float = 0.0              # largest |v|max / c0 of any step
     probe_missing: dict = field(default_factory=dict)   # probe -> {reason: samples missing}
+    # Open boundaries: particles made and removed, and between fluid and buffers
+    # (engine.open_boundaries.LEDGER), and the active count at the end.
+    open_boundaries: dict | None = None
     resumed_from_step: int | None = None
     engine_version: str = __version__
 
 
 def make_backend(name: str, case: Case, particles, features: Features, threads=None):
-    """The backend for ``cpu``, ``cuda`` or ``auto`` (the GPU when one is usable)."""
+    """The backend for ``cpu``, ``cuda`` or ``auto`` (the GPU when one is usable and the case
+    needs nothing it lacks: open boundaries run on the CPU only so far)."""
     if name == "auto":
         from engine.backends.cuda import cuda_available
-        name = "cuda" if cuda_available() else "cpu"
+        name = "cuda" if cuda_available() and not features.open_boundaries else "cpu"
     if name == "cpu":
         from engine.backends.cpu import CpuBackend
         return CpuBackend(case, particles, features, threads=threads)
@@ -169,6 +174,7 @@ class Simulation:
     # Output ---------------------------------------------------------------------------------
     def _frame_arrays(self) -> dict[str, np.ndarray] | None:
         b = self.backend
+        b.drop_removed()
         b.wall_from_fluid()
         host = b.host_arrays()
         press = b.pressures_now()[:len(host["id"])]
@@ -177,6 +183,8 @@ class Simulation:
         out = {"position": np.array(host["position"]), "kind": kind, "id": np.array(host["id"])}
         if b.motions is not None:        # moving walls' normals turn with them
             out["normal"] = b.boundary_normals()
+        if b.zones is not None:
+            out["zone"] = b.zone_kinds()
         fields = self.case.output.fields
         if "velocity" in fields:
             out["velocity"] = np.array(host["velocity"], np.float64)
@@ -234,6 +242,7 @@ class Simulation:
                 "report": {k: getattr(self.report, k) for k in _CARRIED}}
 
     def write_checkpoint(self):
+        self.backend.drop_removed()
         folder = self.out / "checkpoint"
         tmp = self.out / "checkpoint.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
@@ -254,6 +263,11 @@ class Simulation:
         self.t, self.step, self.dt_next = host["t"], host["step"], host["dt_next"]
         self.probe_index, self.frame_index = host["probe_index"], host["frame_index"]
         self.backend.nfa = host["nfa"]
+        if self.backend.nb + self.backend.nfa > self.backend.n:
+            raise CaseError([{"field": "open_boundaries.headroom",
+                              "message": f"leaves {self.backend.n:,} particle slots, fewer than "
+                                         f"the checkpoint's {self.backend.nb + host['nfa']:,} "
+                                         "active particles: raise it"}])
         self.series = {k: tuple(list(s) for s in v) for k, v in host["series"].items()}
         self.excluded = [tuple(e) for e in host["excluded"]]
         self.pvd = [tuple(e) for e in host["pvd"]]
@@ -309,9 +323,10 @@ class Simulation:
         last_progress = last_ckpt = time.perf_counter()
         steps_at_start, t_start, run_t0 = self.step, self.t, None
         stop_step = self.step + self.max_steps if self.max_steps else None
-        # Moving walls do work on the fluid: its energy may rise, so the energy guard (which
-        # holds the fluid to "no source") is off for them.
-        every = 0 if self.features.moving else case.guards.energy_check_every
+        # Moving walls do work on the fluid and inlets bring energy in: its energy may rise, so
+        # the energy guard (which holds the fluid to "no source") is off for them.
+        sources = self.features.moving or self.features.open_boundaries
+        every = 0 if sources else case.guards.energy_check_every
         if every:
             self._check_energy()     # the baseline: energy may only fall from here
         while self.t < t_end * (1 - 1e-12) and self.step != stop_step:
@@ -324,6 +339,9 @@ class Simulation:
                 run_t0 = time.perf_counter()
             if out.refused:
                 self._diverged_dt(out)
+                break
+            if out.storage_full:
+                self._diverged(storage_full_message(b.n, b.zones.headroom))
                 break
             self.t += out.dt
             self.step += 1
@@ -464,6 +482,11 @@ class Simulation:
         if not hasattr(self, "backend"):
             return
         r.steps, r.t_reached = self.step, self.t
+        if self.backend.zones is not None:
+            self.backend.drop_removed()
+            r.open_boundaries = {**ledger(self.backend.ob_counts),
+                                 "active_end": int(self.backend.nfa),
+                                 "headroom": self.backend.zones.headroom}
         r.energy_growth_max = self.guards.max_growth
         r.warnings = run_warnings(self.case, r)
         if r.verdict in ("completed", "cancelled") and self.last_frame_time < self.t:

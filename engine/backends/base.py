@@ -16,6 +16,7 @@ import numpy as np
 
 from engine.backends.features import Features, make_params
 from engine.motion import SolidMotions, carried
+from engine.open_boundaries import OpenBoundaryZones
 from engine.neighbours import compute_keys, counting_sort, make_grid, permute, permute_rows
 from engine.timestep import variable_dt
 
@@ -35,6 +36,7 @@ class StepOutcome:
     vel_max: float
     inside: int = 0        # fluid particles inside solids after the step
     depth_max: float = -math.inf   # the deepest of them, behind its wall's interface [m]
+    storage_full: bool = False     # open boundaries: no free slot for a new inlet particle
 
 
 class Backend:
@@ -48,10 +50,13 @@ class Backend:
     def __init__(self, case, particles, features: Features):
         self.case, self.particles, self.features = case, particles, features
         self.dim = case.dimension
-        self.n = len(particles.position)
+        self.zones = OpenBoundaryZones(case) if features.open_boundaries else None
+        headroom = self.zones.headroom if self.zones is not None else 0
+        # Slots: boundary, then fluid (buffers included) and the headroom inlets fill.
+        self.n = len(particles.position) + headroom
         self.nb = particles.n_boundary
-        self.nf = particles.n_fluid
-        self.nfa = self.nf
+        self.nf = particles.n_fluid + headroom
+        self.nfa = particles.n_fluid
         self.ftype = np.float32 if features.precision == "float32" else np.float64
         lo, hi = case.domain_bounds()
         self.grid = make_grid(lo, hi, case.h, self.dim)
@@ -78,6 +83,8 @@ class Backend:
         if self.motions is not None:
             self.sort_boundary()
         self.sort_fluid()
+        if self.zones is not None:
+            self.fill_buffers(self.zones.at(t))
         if self.features.boundary == "mdbc":
             self.boundary_correction(everywhere=False)
         self.compute_forces()
@@ -92,8 +99,9 @@ class Backend:
         self.compute_forces()
         flagged, inside, depth_max, stats = self.correct(dt)
         self.place_walls(t + dt)
+        full = self.zones is not None and self.pass_zones() < 0
         return StepOutcome(dt, self._dt(stats), flagged, False, stats[0], stats[1], inside,
-                           depth_max)
+                           depth_max, full)
 
     def place_walls(self, t: float):
         """Moving solids' particles at their poses for time ``t`` (nothing if none moves), and
@@ -110,6 +118,14 @@ class Backend:
         return np.ascontiguousarray(np.array(
             [carried(self.poses[s], r0) for s, r0 in zip(self.sensor_solid, self.sensor_ref.T)]).T)
 
+    def drop_removed(self):
+        """Open boundaries: the particles the zones removed this step taken out of the active
+        ones now (the next step's sort would do it; frames, checkpoints and the ledger must not
+        see them). The fluid's order does not change otherwise: the sort is stable and nothing
+        has moved since, so the next step's sort finds it sorted."""
+        if self.zones is not None:
+            self.sort_fluid()
+
     def wall_from_fluid(self):
         """mDBC: every wall particle's density from the fluid now. A step gives it only to the
         particles its forces and sensors read (the rest keep an older value, which nothing
@@ -125,8 +141,11 @@ class Backend:
         backends start from it; the fluid is sorted by the backend's own ``sort_fluid``."""
         dim, n, nb, ft = self.dim, self.n, self.nb, self.ftype
         p, g, prm = self.particles, self.grid, self.params
-        a = {"pos": np.ascontiguousarray(p.position.T, dtype=np.float64),
-             "vel": np.zeros((dim, n), ft), "rho": p.density.astype(ft),
+        free = n - len(p.position)      # open boundaries' headroom: slots past the particles
+        a = {"pos": np.ascontiguousarray(np.pad(p.position, ((0, free), (0, 0))).T,
+                                         dtype=np.float64),
+             "vel": np.zeros((dim, n), ft),
+             "rho": np.pad(p.density, (0, free), constant_values=prm.rho0).astype(ft),
              "ids": np.arange(n, dtype=np.int64), "keys": np.zeros(n, np.int64),
              "bstart": np.zeros(g.ncells + 2, np.int64), "normal": None, "rho_wall": None,
              "wall_sum": None}
@@ -149,6 +168,11 @@ class Backend:
         for name in BOUNDARY_ARRAYS:
             if a[name] is not None:
                 (permute_rows if a[name].ndim == 2 else permute)(a[name], order, 0)
+        a["kind"] = np.zeros(n if self.zones is not None else 1, np.int16)
+        if self.zones is not None:
+            a["kind"][:len(p.position)] = p.zone
+            a["next_id"] = np.array([len(p.position)], np.int64)
+            a["ob_counts"] = np.zeros(5, np.int64)
         a["brow"] = np.zeros(nb, np.int64)
         a["brow"][a["ids"][:nb]] = np.arange(nb)
         return a

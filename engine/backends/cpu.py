@@ -9,6 +9,7 @@ import numpy as np
 
 from engine.backends import cpu_kernels as ck
 from engine.backends.base import BOUNDARY_ARRAYS, Backend
+from engine.backends.interactions import OUTFLOW
 from engine.neighbours import compute_keys, counting_sort, permute, permute_rows
 
 
@@ -53,6 +54,9 @@ class CpuBackend(Backend):
         if self.normal is None:
             self.normal = np.zeros((dim, 1))
         self.fstart = np.zeros(self.grid.ncells + 2, np.int64)
+        if self.zones is not None:       # the buffers' new state, before it is written
+            self.buffer_rho = np.zeros(nf, ft)
+            self.buffer_vel = np.zeros((dim, nf), ft)
 
     def _keys(self, first, last, status):
         g, prm = self.grid, self.params
@@ -65,6 +69,8 @@ class CpuBackend(Backend):
         permute(self.rho, order, first)
         permute(self.ids, order, first)
         permute(self.keys, order, first)
+        if self.zones is not None:
+            permute(self.kind, order, first)
 
     def sort_boundary(self):
         """Moving solids: the boundary particles sorted by cell again, and ``brow`` updated."""
@@ -119,19 +125,40 @@ class CpuBackend(Backend):
 
     def predict(self, dt):
         self.kernels.predictor(self.pos, self.vel, self.rho, self.acc, self.drho, self.nb,
-                               self.nfa, dt, self.pos_n, self.vel_n, self.rho_n, self.params)
+                               self.nfa, dt, self.pos_n, self.vel_n, self.rho_n, self.params,
+                               self.kind)
 
     def correct(self, dt):
         flagged, inside, deepest = self.kernels.corrector(
             self.pos, self.vel, self.rho, self.acc, self.drho, self.nb, self.nfa, dt,
             self.pos_n, self.vel_n, self.rho_n, self.params, self.status, self.near,
-            self.normal, self.shift)
+            self.normal, self.shift, self.kind)
         stats, self.stats = self.stats, NO_STATS
         return int(flagged), int(inside), float(deepest), stats
 
+    # Open boundaries --------------------------------------------------------------------------
+    def fill_buffers(self, speeds):
+        g, z = self.grid, self.zones
+        self.kernels.buffer_fill(self.pos, self.vel, self.rho, self.kind, self.nb, self.nfa,
+                                 z.table, z.types, speeds, self.fstart, g.nx, g.ny, g.nz,
+                                 self.params, self.buffer_rho, self.buffer_vel)
+
+    def pass_zones(self) -> int:
+        """Particles between fluid and buffers, in and out (see ``zone_transitions``): how many
+        inlets made, or -1 when the storage is full."""
+        z = self.zones
+        made = self.kernels.zone_transitions(self.pos, self.vel, self.rho, self.ids, self.kind,
+                                             self.status, self.nb, self.nfa, self.n, z.table,
+                                             z.types, self.next_id[0], self.ob_counts)
+        if made > 0:
+            self.nfa += int(made)
+            self.next_id[0] += made
+        return int(made)
+
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
-        idx = np.nonzero(self.status[:self.nfa])[0]
+        status = self.status[:self.nfa]
+        idx = np.nonzero((status != 0) & (status != OUTFLOW))[0]
         i = self.nb + idx
         pos = self.pos[:, i].T.copy()
         lost = ~np.isfinite(pos).all(axis=1)
@@ -143,6 +170,11 @@ class CpuBackend(Backend):
         n = self.nb + self.nfa
         return {"position": self.pos[:, :n].T, "velocity": self.vel[:, :n].T,
                 "density": self.rho[:n], "id": self.ids[:n]}
+
+    def zone_kinds(self):
+        """Open boundaries: 0 for fluid, k + 1 for a buffer particle of zone k (host_arrays'
+        rows)."""
+        return np.array(self.kind[:self.nb + self.nfa])
 
     def boundary_normals(self):
         """The boundary particles' normals now, in their rows (as host_arrays), (nb, dim)."""
@@ -224,6 +256,8 @@ class CpuBackend(Backend):
         out = {"pos": self.pos, "vel": self.vel, "rho": self.rho, "ids": self.ids,
                "keys": self.keys, "status": self.status, "bstart": self.bstart,
                "brow": self.brow}
+        if self.zones is not None:
+            out.update(kind=self.kind, next_id=self.next_id, ob_counts=self.ob_counts)
         if self.sensor_acc is not None:
             out["sensor_acc"] = self.sensor_acc
         for name in BOUNDARY_ARRAYS:
@@ -233,6 +267,10 @@ class CpuBackend(Backend):
 
     def import_arrays(self, arrays):
         """A checkpoint's arrays; the next step sorts them (with the active count the caller
-        restores: excluded particles stay past it)."""
+        restores: excluded particles stay past it). With open boundaries the storage may have
+        another size than the checkpoint's (its headroom follows the end time, which a resume
+        may change): the slots both have are copied; the caller checks the active ones fit."""
         for name, value in arrays.items():
-            getattr(self, name)[...] = value
+            a = getattr(self, name)
+            m = min(a.shape[-1], value.shape[-1])
+            a[..., :m] = value[..., :m]

@@ -13,7 +13,8 @@ import math
 from numba import njit, prange
 
 from engine.backends.features import Features
-from engine.backends.interactions import (OK, KernelSet, compiled_physics,
+from engine.backends.interactions import (INLET, OK, OUTFLOW, REMOVE, TO_BUFFER, TO_FLUID,
+                                          Z_DEPTH, Z_NORMAL, KernelSet, compiled_physics,
                                           particle_functions, specialise)
 
 PHYSICS = {precision: compiled_physics(njit(cache=True), precision)
@@ -47,11 +48,12 @@ def spread_wall(k, rows):
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
+zone_transition_at = buffer_state_at = predict_buffer_at = correct_buffer_at = None
 
 
 @functools.lru_cache(maxsize=None)
 def cpu_kernels(feat: Features) -> KernelSet:
-    DIM, DBC = feat.dim, feat.boundary == "dbc"
+    DIM, DBC, OPEN = feat.dim, feat.boundary == "dbc", feat.open_boundaries
 
     def pressures(rho, press, n, prm):
         for i in prange(n):
@@ -98,22 +100,28 @@ def cpu_kernels(feat: Features) -> KernelSet:
                 mdbc_ghost_density_at(b, pos, rho, rho_wall, wall_sum, normal, fstart, nx, ny,
                                       nz, prm)
 
-    def predictor(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm):
+    def predictor(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, kind):
         half = 0.5 * dt
         for ii in prange(nfa):
-            predict_fluid_at(ii, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n)
+            if OPEN and kind[nb + ii] != 0:
+                predict_buffer_at(ii, pos, vel, rho, nb, half, pos_n, vel_n, rho_n)
+            else:
+                predict_fluid_at(ii, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n)
         if DBC:
             for b in prange(nb):
                 predict_boundary_at(b, rho, drho, half, rho_n, prm)
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
-                  near, normal, shift):
+                  near, normal, shift, kind):
         """Symplectic corrector; returns how many fluid particles it marked, how many are
         inside solids (deeper than ``prm.inside_depth``) and the largest depth."""
         flagged = 0
         inside = 0
         deepest = -math.inf
         for ii in prange(nfa):
+            if OPEN and kind[nb + ii] != 0:
+                correct_buffer_at(ii, pos, vel, nb, dt, pos_n, status)
+                continue
             code, depth = correct_fluid_at(ii, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
                                            rho_n, prm, status, near, normal, shift)
             if code != OK:
@@ -141,6 +149,60 @@ def cpu_kernels(feat: Features) -> KernelSet:
             out[s, 0] = p
             out[s, 1] = wet
 
+    def buffer_fill(pos, vel, rho, kind, nb, nfa, zones, ztype, zspeed, fstart, nx, ny, nz,
+                    prm, rho_out, vel_out):
+        """Every buffer particle's density and velocity from the fluid now (all are computed
+        before any is written: the fits read the buffer too)."""
+        for ii in prange(nfa):
+            if kind[nb + ii] != 0:
+                buffer_state_at(nb + ii, ii, pos, vel, rho, kind, zones, ztype, zspeed, fstart,
+                                nx, ny, nz, prm, rho_out, vel_out)
+        for ii in prange(nfa):
+            if kind[nb + ii] != 0:
+                rho[nb + ii] = rho_out[ii]
+                for d in range(DIM):
+                    vel[d, nb + ii] = vel_out[d, ii]
+
+    def zone_transitions(pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
+                         next_id, counts):
+        """The open boundaries after a step (``zone_transition_at``): kinds change, removed
+        particles get status OUTFLOW and inlets make new buffer particles in the free slots
+        after the active ones, with ids from ``next_id``. Returns how many it made, or -1 when
+        the slots ran out (the step is then half done: the run must stop). ``counts`` adds
+        (made, removed, buffer to fluid, fluid to buffer, fluid removed)."""
+        made = 0
+        for ii in range(nfa):
+            if status[ii] != OK:
+                continue
+            i = nb + ii
+            action, k = zone_transition_at(i, pos, kind, zones, ztype)
+            if action == REMOVE:
+                status[ii] = OUTFLOW
+                counts[1] += 1
+                if kind[i] == 0:
+                    counts[4] += 1
+            elif action == TO_BUFFER:
+                kind[i] = k + 1
+                counts[3] += 1
+            elif action == TO_FLUID:
+                kind[i] = 0
+                counts[2] += 1
+                if ztype[k] == INLET:
+                    j = nb + nfa + made
+                    if j >= capacity:
+                        return -1
+                    for d in range(DIM):
+                        col = d if d < DIM - 1 or DIM == 3 else 2
+                        pos[d, j] = pos[d, i] - zones[k, Z_DEPTH] * zones[k, Z_NORMAL + col]
+                        vel[d, j] = vel[d, i]
+                    rho[j] = rho[i]
+                    ids[j] = next_id + made
+                    kind[j] = k + 1
+                    status[nfa + made] = OK
+                    made += 1
+        counts[0] += made
+        return made
+
     def move_boundary(ref_pos, ref_normal, bsolid, poses, nb, pos, vel, normal):
         for b in prange(nb):
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
@@ -155,6 +217,9 @@ def cpu_kernels(feat: Features) -> KernelSet:
              "move_boundary": (move_boundary, plain),
              "dt_stats": (dt_stats, plain), "predictor": (predictor, plain),
              "corrector": (corrector, plain)}
+    if OPEN:
+        loops["buffer_fill"] = (buffer_fill, pairs)
+        loops["zone_transitions"] = (zone_transitions, njit(cache=True))
     if DBC:
         loops["boundary_continuity"] = (boundary_continuity, pairs)
     else:

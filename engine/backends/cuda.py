@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.backends.base import BOUNDARY_ARRAYS, Backend
+from engine.case import CaseError
 
 
 def cuda_available() -> bool:
@@ -45,6 +46,10 @@ class CudaBackend(Backend):
     launches = reads = 0      # kernel launches and blocking device-to-host reads so far
 
     def __init__(self, case, particles, features):
+        if features.open_boundaries:
+            raise CaseError([{"field": "open_boundaries",
+                              "message": "run on the cpu backend only so far (the GPU kernels "
+                                         "have no zone passes yet): use backend cpu or auto"}])
         if not cuda_available():
             raise RuntimeError("no usable CUDA GPU (numba.cuda.is_available() is False); use "
                                "the cpu backend, or NUMBA_ENABLE_CUDASIM=1 for the simulator")

@@ -31,6 +31,7 @@ class Features:
     moving: bool = False           # some solid has a prescribed motion
     wall_diffusion: bool = False   # mDBC: density diffusion between fluid and walls too
     shifting: bool = False         # Fick particle shifting in the corrector
+    open_boundaries: bool = False  # inlets/outlets: buffer particles move as the zones say
 
     @property
     def near_wall(self) -> bool:
@@ -48,14 +49,15 @@ class Features:
                    inside_count=case.guards.max_inside_fraction is not None,
                    moving=any(s.motion is not None for s in case.geometry.solids),
                    wall_diffusion=mdbc and scheme != "none" and diffusion.walls,
-                   shifting=case.physics.shifting.scheme == "fick")
+                   shifting=case.physics.shifting.scheme == "fick",
+                   open_boundaries=case.open_boundaries is not None)
 
     @property
     def variant(self) -> str:
         """Name of the compiled kernel variant, e.g. ``2d-mdbc-fourtakas-float64``."""
         flags = ("-np" if self.no_penetration else "") + ("-in" if self.inside_count else "") \
             + ("-mv" if self.moving else "") + ("-wd" if self.wall_diffusion else "") \
-            + ("-sh" if self.shifting else "")
+            + ("-sh" if self.shifting else "") + ("-ob" if self.open_boundaries else "")
         return f"{self.dim}d-{self.boundary}-{self.diffusion}-{self.precision}{flags}"
 
     def active(self) -> list[str]:
@@ -73,6 +75,8 @@ class Features:
             out.append("wall-density-diffusion")
         if self.shifting:
             out.append("particle-shifting-fick")
+        if self.open_boundaries:
+            out.append("open-boundaries")
         out.append(self.precision)
         out += [f"probe-{k}" for k in self.probes]
         return out

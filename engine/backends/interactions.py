@@ -42,8 +42,13 @@ from engine.mdbc import boundary_density, solve_ghost_system_2d, solve_ghost_sys
 from engine.neighbours import (cell_key, face_gap2, key_cell, point_cell, row_cells,
                                row_span)
 
-# Status codes written by the corrector for each fluid particle.
-OK, RHO_OUT, LEFT_DOMAIN, NOT_FINITE = 0, 1, 2, 3
+# Status codes written by the corrector for each fluid particle; OUTFLOW marks a particle an
+# open boundary removes (it left through an outlet, or drifted into an inlet's buffer).
+OK, RHO_OUT, LEFT_DOMAIN, NOT_FINITE, OUTFLOW = 0, 1, 2, 3, 4
+# Open boundaries: zone types, the columns of the zone table, what a step does to a particle.
+INLET, OUTLET = 1, 2
+Z_CORNER, Z_NORMAL, Z_EDGE1, Z_EDGE2, Z_LEN1, Z_LEN2, Z_DEPTH, Z_LEVEL = 0, 3, 6, 9, 12, 13, 14, 15
+STAY, REMOVE, TO_BUFFER, TO_FLUID = 0, 1, 2, 3
 
 PHYSICS = {
     "wendland_w": kernels.wendland_w, "wendland_grad_factor": kernels.wendland_grad_factor,
@@ -91,6 +96,7 @@ def compiled_physics(device, precision: str = "float64") -> dict:
 # Bound in the bodies' globals by particle_functions, per feature set (see separation_in):
 # the helpers, and the pair arithmetic's type with its literals (float32 or float64).
 separation = wall_contact_at = point_sums_at = shift_at = wall_normal_force_at = None
+linear_fit_at = zone_coordinates_at = None
 REAL = ZERO = ONE = HALF = None
 
 
@@ -249,6 +255,93 @@ def wall_force_in(dim: int, moving: bool):
         nyb = normal[1, b] if DIM == 3 else ZERO
         return -(fx * nxb + fy * nyb + fz * nzb) / math.sqrt(nxb * nxb + nyb * nyb + nzb * nzb)
     return wall_normal_force_at
+
+
+def linear_fit_in(dim: int):
+    """``linear_fit_at(gx, gy, gz, px, py, pz, pos, rho, field, fstart, nx, ny, nz, prm)`` for
+    ``dim`` dimensions (a compile-time constant of the closure, as :func:`separation_in`)."""
+    DIM = dim
+    DY0, DY1 = (-1, 2) if dim == 3 else (0, 1)
+
+    def linear_fit_at(gx, gy, gz, px, py, pz, pos, rho, field, fstart, nx, ny, nz, prm):
+        """The first-order consistent fit of ``field`` over the fluid around the point ``g``
+        (Eqs. 9-10, the mDBC ghost system; ``field`` is ``rho`` for mDBC): ``(kernel sum,
+        Shepard sum, value at g, (p - g) . gradient, condition number)``, the arguments of
+        :func:`engine.mdbc.boundary_density` for the value at ``p``. mDBC's ghost nodes and the
+        open boundaries' mirror points both read the fluid through it."""
+        h, inv_h, support2 = REAL(prm.h), REAL(prm.inv_h), REAL(prm.support2)
+        mass, alpha_d, grad_coef = REAL(prm.mass), REAL(prm.alpha_d), REAL(prm.grad_coef)
+        cx, cy, cz, fx, fy, fz = point_cell(gx, gy, gz, nx, ny, nz, prm)
+        # Rows/columns 1.. of the scaled matrix are sum V (-h F) u_r u_c / h: symmetric, so
+        # only the upper triangle is summed.
+        a00 = a01 = a02 = a03 = a10 = a11 = a12 = a13 = ZERO
+        a20 = a22 = a23 = a30 = a33 = ZERO
+        b0 = b1 = b2 = b3 = ZERO
+        for dz in range(-1, 2):
+            for dy in range(DY0, DY1):
+                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
+                                   prm.support2)
+                for j in range(fstart[lo], fstart[hi]):
+                    ux, uz = REAL(pos[0, j] - gx), REAL(pos[DIM - 1, j] - gz)
+                    uy = REAL(pos[1, j] - gy) if DIM == 3 else ZERO
+                    r2 = ux * ux + uy * uy + uz * uz
+                    if r2 >= support2:
+                        continue
+                    q = math.sqrt(r2) * inv_h
+                    fj = field[j]
+                    vol = mass / rho[j]
+                    vw = vol * wendland_w(q, alpha_d)
+                    # h grad_g W_gj = h F (r_g - r_j) = -h F u, times the volume.
+                    vf = -vol * h * wendland_grad_factor(q, grad_coef)
+                    wx, wz = vf * ux, vf * uz
+                    ux, uz = ux * inv_h, uz * inv_h
+                    a00 += vw
+                    a01 += vw * ux
+                    a02 += vw * uz
+                    a10 += wx
+                    a11 += wx * ux
+                    a12 += wx * uz
+                    a20 += wz
+                    a22 += wz * uz
+                    b0 += vw * fj
+                    b1 += wx * fj
+                    b2 += wz * fj
+                    if DIM == 3:
+                        wy = vf * uy
+                        uy = uy * inv_h
+                        a03 += vw * uy
+                        a13 += wx * uy
+                        a23 += wz * uy
+                        a30 += wy
+                        a33 += wy * uy
+                        b3 += wy * fj
+        dxp, dzp = REAL(px - gx), REAL(pz - gz)
+        if DIM == 2:
+            f_g, sx, sz, cond = solve_ghost_system_2d(a00, a01, a02, a10, a11, a12,
+                                                      a20, a12, a22, b0, b1, b2)
+            slope = (dxp * sx + dzp * sz) * inv_h
+        else:
+            # Unknowns ordered (value, x, z, y) to share the 2D accumulation above.
+            f_g, sx, sz, sy, cond = solve_ghost_system_3d(
+                a00, a01, a02, a03, a10, a11, a12, a13, a20, a12, a22, a23,
+                a30, a13, a23, a33, b0, b1, b2, b3)
+            slope = (dxp * sx + REAL(py - gy) * sy + dzp * sz) * inv_h
+        return a00, b0, f_g, slope, cond
+    return linear_fit_at
+
+
+def zone_frame_in():
+    """``zone_coordinates_at(x, y, z, zones, k)`` (open boundaries)."""
+    def zone_coordinates_at(x, y, z, zones, k):
+        """A point in zone ``k``'s frame: its distance in front of the face along the normal
+        (negative in the buffer) and its offsets along the face's two edges from the corner."""
+        dx, dy, dz = x - zones[k, Z_CORNER], y - zones[k, Z_CORNER + 1], \
+            z - zones[k, Z_CORNER + 2]
+        s = dx * zones[k, Z_NORMAL] + dy * zones[k, Z_NORMAL + 1] + dz * zones[k, Z_NORMAL + 2]
+        a = dx * zones[k, Z_EDGE1] + dy * zones[k, Z_EDGE1 + 1] + dz * zones[k, Z_EDGE1 + 2]
+        b = dx * zones[k, Z_EDGE2] + dy * zones[k, Z_EDGE2 + 1] + dz * zones[k, Z_EDGE2 + 2]
+        return s, a, b
+    return zone_coordinates_at
 
 
 def particle_functions(feat: Features, physics: dict, device, pair_device=None) -> dict:
@@ -433,66 +526,13 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         ``r_b + 2 n_b`` (Eqs. 9-12), and the same linear field read at its interface point,
         midway between particle and ghost (``rho_wall``: the density on the wall surface
         itself); ``wall_sum`` keeps the fluid's kernel sum at the ghost (how wet it is)."""
-        h, inv_h, support2 = REAL(prm.h), REAL(prm.inv_h), REAL(prm.support2)
-        mass, alpha_d, grad_coef = REAL(prm.mass), REAL(prm.alpha_d), REAL(prm.grad_coef)
-        gx = pos[0, b] + 2.0 * normal[0, b]
-        gz = pos[DIM - 1, b] + 2.0 * normal[DIM - 1, b]
-        gy = pos[1, b] + 2.0 * normal[1, b] if DIM == 3 else 0.0
-        cx, cy, cz, fx, fy, fz = point_cell(gx, gy, gz, nx, ny, nz, prm)
-        # Rows/columns 1.. of the scaled matrix are sum V (-h F) u_r u_c / h: symmetric, so
-        # only the upper triangle is summed.
-        a00 = a01 = a02 = a03 = a10 = a11 = a12 = a13 = ZERO
-        a20 = a22 = a23 = a30 = a33 = ZERO
-        b0 = b1 = b2 = b3 = ZERO
-        for dz in range(-1, 2):
-            for dy in range(DY0, DY1):
-                lo, hi = row_cells(dy, dz, cx, cy, cz, fx, fy, fz, nx, ny, prm.cell,
-                                   prm.support2)
-                for j in range(fstart[lo], fstart[hi]):
-                    ux, uz = REAL(pos[0, j] - gx), REAL(pos[DIM - 1, j] - gz)
-                    uy = REAL(pos[1, j] - gy) if DIM == 3 else ZERO
-                    r2 = ux * ux + uy * uy + uz * uz
-                    if r2 >= support2:
-                        continue
-                    q = math.sqrt(r2) * inv_h
-                    rhoj = rho[j]
-                    vol = mass / rhoj
-                    vw = vol * wendland_w(q, alpha_d)
-                    # h grad_g W_gj = h F (r_g - r_j) = -h F u, times the volume.
-                    vf = -vol * h * wendland_grad_factor(q, grad_coef)
-                    wx, wz = vf * ux, vf * uz
-                    ux, uz = ux * inv_h, uz * inv_h
-                    a00 += vw
-                    a01 += vw * ux
-                    a02 += vw * uz
-                    a10 += wx
-                    a11 += wx * ux
-                    a12 += wx * uz
-                    a20 += wz
-                    a22 += wz * uz
-                    b0 += vw * rhoj
-                    b1 += wx * rhoj
-                    b2 += wz * rhoj
-                    if DIM == 3:
-                        wy = vf * uy
-                        uy = uy * inv_h
-                        a03 += vw * uy
-                        a13 += wx * uy
-                        a23 += wz * uy
-                        a30 += wy
-                        a33 += wy * uy
-                        b3 += wy * rhoj
-        dxb, dzb = REAL(pos[0, b] - gx), REAL(pos[DIM - 1, b] - gz)
-        if DIM == 2:
-            rho_g, sx, sz, cond = solve_ghost_system_2d(a00, a01, a02, a10, a11, a12,
-                                                        a20, a12, a22, b0, b1, b2)
-            slope = (dxb * sx + dzb * sz) * inv_h
-        else:
-            # Unknowns ordered (rho, x, z, y) to share the 2D accumulation above.
-            rho_g, sx, sz, sy, cond = solve_ghost_system_3d(
-                a00, a01, a02, a03, a10, a11, a12, a13, a20, a12, a22, a23,
-                a30, a13, a23, a33, b0, b1, b2, b3)
-            slope = (dxb * sx + REAL(pos[1, b] - gy) * sy + dzb * sz) * inv_h
+        xb, zb = pos[0, b], pos[DIM - 1, b]
+        yb = pos[1, b] if DIM == 3 else 0.0
+        gx = xb + 2.0 * normal[0, b]
+        gz = zb + 2.0 * normal[DIM - 1, b]
+        gy = yb + 2.0 * normal[1, b] if DIM == 3 else 0.0
+        a00, b0, rho_g, slope, cond = linear_fit_at(gx, gy, gz, xb, yb, zb, pos, rho, rho,
+                                                    fstart, nx, ny, nz, prm)
         cond_max, rho0, floor = REAL(prm.cond_max), REAL(prm.rho0), REAL(prm.wall_floor)
         rho[b] = boundary_density(a00, b0, rho_g, slope, cond, cond_max, rho0, floor)
         rho_wall[b] = boundary_density(a00, b0, rho_g, HALF * slope, cond, cond_max, rho0,
@@ -555,6 +595,80 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         """DBC: corrected density of boundary particle ``b``, kept at or above rho0."""
         eps = -(drho[b] / rho[b]) * dt
         rho[b] = max(rho_n[b] * (2.0 - eps) / (2.0 + eps), prm.rho0)
+
+    def zone_transition_at(i, pos, kind, zones, ztype):
+        """What the open boundaries do to particle ``i`` after a step, with its zone: fluid
+        that crossed an outlet's face joins its buffer (``TO_BUFFER``) and fluid that crossed
+        an inlet's is removed (the inlet's buffer already fills that space); a buffer particle
+        that crossed its face becomes fluid (``TO_FLUID``; at an inlet a new one takes its place
+        at the far side); one beyond the far side is removed (``REMOVE``)."""
+        x, z = pos[0, i], pos[DIM - 1, i]
+        y = pos[1, i] if DIM == 3 else 0.0
+        k = kind[i] - 1
+        if k < 0:
+            for q in range(zones.shape[0]):
+                s, a, b = zone_coordinates_at(x, y, z, zones, q)
+                if s < 0.0 and 0.0 <= a < zones[q, Z_LEN1] and 0.0 <= b < zones[q, Z_LEN2]:
+                    return (TO_BUFFER if ztype[q] == OUTLET else REMOVE), q
+            return STAY, -1
+        s = zone_coordinates_at(x, y, z, zones, k)[0]
+        if s >= 0.0:
+            return TO_FLUID, k
+        if s < -zones[k, Z_DEPTH]:
+            return REMOVE, k
+        return STAY, k
+
+    def buffer_state_at(i, ii, pos, vel, rho, kind, zones, ztype, zspeed, fstart, nx, ny, nz,
+                        prm, rho_out, vel_out):
+        """Density and velocity of buffer particle ``i`` (into ``rho_out[ii]``, ``vel_out[:,
+        ii]``): the density extrapolated from the fluid at its mirror point across the face,
+        with the first-order fit of mDBC (:func:`linear_fit_at`), or hydrostatic below an
+        outlet's imposed level; the velocity imposed along the normal at an inlet, extrapolated
+        like the density at an outlet."""
+        k = kind[i] - 1
+        x, z = pos[0, i], pos[DIM - 1, i]
+        y = pos[1, i] if DIM == 3 else 0.0
+        s = zone_coordinates_at(x, y, z, zones, k)[0]
+        mx = x - 2.0 * s * zones[k, Z_NORMAL]
+        my = y - 2.0 * s * zones[k, Z_NORMAL + 1] if DIM == 3 else 0.0
+        mz = z - 2.0 * s * zones[k, Z_NORMAL + 2]
+        cond_max = REAL(prm.cond_max)
+        level = zones[k, Z_LEVEL]
+        if ztype[k] == OUTLET and level == level:      # not NaN: an imposed level
+            g = math.sqrt(prm.gx * prm.gx + prm.gy * prm.gy + prm.gz * prm.gz)
+            p = prm.rho0 * g * max(level - z, 0.0)
+            rho_out[ii] = prm.rho0 * (1.0 + p / prm.b_coef) ** (1.0 / 7.0)
+        else:
+            a00, b0, f_g, slope, cond = linear_fit_at(mx, my, mz, x, y, z, pos, rho, rho,
+                                                      fstart, nx, ny, nz, prm)
+            rho_out[ii] = boundary_density(a00, b0, f_g, slope, cond, cond_max, REAL(prm.rho0),
+                                           REAL(prm.wall_floor))
+        for d in range(DIM):
+            col = d if d < DIM - 1 or DIM == 3 else 2      # the zone table is in (x, y, z)
+            if ztype[k] == INLET:
+                vel_out[d, ii] = zspeed[k] * zones[k, Z_NORMAL + col]
+            else:
+                a00, b0, f_g, slope, cond = linear_fit_at(mx, my, mz, x, y, z, pos, rho,
+                                                          vel[d], fstart, nx, ny, nz, prm)
+                vel_out[d, ii] = boundary_density(a00, b0, f_g, slope, cond, cond_max, ZERO,
+                                                  -math.inf)
+
+    def predict_buffer_at(ii, pos, vel, rho, nb, half, pos_n, vel_n, rho_n):
+        """Buffer particle ``nb + ii`` over the predictor's half step: carried by its velocity,
+        which the open boundary sets, as it sets its density."""
+        i = nb + ii
+        for d in range(DIM):
+            pos_n[d, ii] = pos[d, i]
+            vel_n[d, ii] = vel[d, i]
+            pos[d, i] += half * vel[d, i]
+        rho_n[i] = rho[i]
+
+    def correct_buffer_at(ii, pos, vel, nb, dt, pos_n, status):
+        """Buffer particle ``nb + ii`` over the whole step (as :func:`predict_buffer_at`)."""
+        i = nb + ii
+        for d in range(DIM):
+            pos[d, i] = pos_n[d, ii] + dt * vel[d, i]
+        status[ii] = OK
 
     def sensor_at(s, ids, weights, start, force_ids, force_weights, force_start, points, brow,
                   pos, vel, rho, press, wall_sum, normal, fstart, nx, ny, nz, prm):
@@ -620,6 +734,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     build(point_sums_in(DIM))
     build(shift_in(DIM))
     build(wall_force_in(DIM, MOVING), pair_device)
+    build(linear_fit_in(DIM), pair_device)
+    build(zone_frame_in())
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),
@@ -633,4 +749,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "correct_boundary_at": build(correct_boundary_at),
         "point_sums_at": namespace["point_sums_at"],
         "move_boundary_at": build(move_boundary_at),
+        "zone_transition_at": build(zone_transition_at),
+        "buffer_state_at": build(buffer_state_at),
+        "predict_buffer_at": build(predict_buffer_at),
+        "correct_buffer_at": build(correct_buffer_at),
         "sensor_at": build(sensor_at)}

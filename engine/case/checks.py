@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from engine.case.base import AXES, TANK_FACES
+from engine.case.open_boundaries import zone_errors, zone_placement_errors
 from engine.case.probes import PressureProbe, SurgeFrontProbe, WallPressureProbe, WaterHeightProbe
 from engine.case.shapes import MeshShape, PolygonShape, TankShape, shape_bounds
 
@@ -164,8 +165,10 @@ def consistency_errors(case: Case) -> list[InitErrorDetails]:
         errors.append(_err(("guards", "density_range"),
                            f"must bracket rho0 = {case.fluid.rho0} with a positive lower bound",
                            [lo, hi]))
+    errors.extend(zone_errors(case, _err))
     if shapes_ok and not errors:
         errors.extend(_placement_errors(case))
+        errors.extend(zone_placement_errors(case, _err))
     return errors
 
 

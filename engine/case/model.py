@@ -10,6 +10,7 @@ from pydantic import Field, ValidationError, model_validator
 
 from engine.case.base import StrictModel, Vector
 from engine.case.checks import consistency_errors
+from engine.case.open_boundaries import OpenBoundaries, buffer_bounds
 from engine.case.probes import Probe
 from engine.case.settings import (Domain, FluidProperties, Guards, Output, Physics, Resolution,
                                   Time)
@@ -41,6 +42,8 @@ class Case(StrictModel):
     guards: Guards = Field(default_factory=Guards)
     time: Time
     probes: list[Probe] = Field(default_factory=list)
+    open_boundaries: OpenBoundaries | None = Field(
+        None, description="Inlets and outlets; default none (a closed volume of water).")
     output: Output = Field(default_factory=Output)
 
     @model_validator(mode="after")
@@ -108,7 +111,9 @@ class Case(StrictModel):
 def _geometry_bounds(case: Case):
     dim = case.dimension
     lo, hi = [math.inf] * dim, [-math.inf] * dim
-    for b in [shape_bounds(f) for f in case.geometry.fluid] + case.solid_reaches:
+    buffers = [buffer_bounds(case, z) for z in case.open_boundaries.zones] \
+        if case.open_boundaries is not None else []
+    for b in [shape_bounds(f) for f in case.geometry.fluid] + case.solid_reaches + buffers:
         lo = [min(a, c) for a, c in zip(lo, b[0])]
         hi = [max(a, c) for a, c in zip(hi, b[1])]
     return lo, hi

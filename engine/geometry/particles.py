@@ -5,9 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from engine.case import (Case, CaseError, MeshShape, PolygonShape, TankShape, shape_bounds,
                          tank_outer_bounds)
+from engine.case.open_boundaries import default_headroom
+from engine.geometry.buffers import buffer_points
 from engine.geometry.density import BOUNDARY, FLUID, initial_density
 from engine.geometry.facets import Facets, wetted_facets
 from engine.geometry.fluid import fluid_fill
@@ -30,6 +33,7 @@ class ParticleSet:
     facets: Facets
     normal: np.ndarray | None = None        # r_interface - r_b per boundary particle
     layer: np.ndarray | None = None         # boundary layer index, 0 nearest the fluid
+    zone: np.ndarray | None = None          # open boundaries: 1-based zone of a buffer particle
     counts: dict = field(default_factory=dict)
 
     @property
@@ -114,9 +118,11 @@ def count_particles(case: Case, max_particles: int | None = None) -> dict:
     _check_estimate(case, max_particles)
     regions, facets, bpos, owner, iface, layer = _solids(case)
     fluid = fluid_fill(case, regions, facets, bpos, iface, layer, fit=False)
-    total = len(bpos) + len(fluid.position)
+    buffer = buffer_points(case, regions)[0]
+    total = len(bpos) + len(fluid.position) + len(buffer)
     _check_counts(case, total, fluid.counts, max_particles)
     return {"total": total, "boundary": len(bpos), "fluid": len(fluid.position),
+            "buffer": len(buffer), "headroom": default_headroom(case),
             "fluid_regions": fluid.counts,
             "solids": np.bincount(owner, minlength=len(case.geometry.solids)).tolist()}
 
@@ -131,21 +137,39 @@ def build_particles(case: Case, max_particles: int | None = None,
     dim, dp = case.dimension, case.dp
     regions, facets, bpos, solid_of, iface, layer = _solids(case)
     fluid = fluid_fill(case, regions, facets, bpos, iface, layer)
-    fpos = fluid.position
+    buffer, zone = buffer_points(case, regions)
+    surface = np.concatenate([fluid.surface, _buffer_surface(case, fluid, buffer, zone)])
+    fpos = np.concatenate([fluid.position, buffer])
     _check_counts(case, len(bpos) + len(fpos), fluid.counts, max_particles)
     pos = np.concatenate([bpos, fpos])
     kind = np.concatenate([np.full(len(bpos), BOUNDARY, np.uint8),
                            np.full(len(fpos), FLUID, np.uint8)])
     solid = np.concatenate([solid_of, np.full(len(fpos), -1)]).astype(np.int16)
-    density = initial_density(case, kind, pos[:, -1], fluid.surface)
+    density = initial_density(case, kind, pos[:, -1], surface)
     pset = ParticleSet(dim, dp, pos, kind, density, solid, facets, layer=layer)
+    if case.open_boundaries is not None:
+        pset.zone = np.concatenate([np.zeros(len(bpos) + len(fluid.position), np.int16), zone])
     if with_normals is None:
         with_normals = (case.physics.boundary == "mdbc"
                         or case.guards.max_inside_fraction is not None
                         or any(s.motion is not None for s in case.geometry.solids))
     if with_normals:
         pset.normal = mdbc_normals(bpos, iface)
-    pset.counts = {"total": len(pos), "boundary": len(bpos), "fluid": len(fpos),
+    pset.counts = {"total": len(pos), "boundary": len(bpos), "fluid": len(fluid.position),
                    "solids": np.bincount(solid_of, minlength=len(case.geometry.solids)).tolist(),
-                   "fluid_regions": fluid.counts}
+                   "fluid_regions": fluid.counts, "buffer": len(buffer),
+                   "headroom": default_headroom(case)}
     return pset
+
+
+def _buffer_surface(case, fluid, buffer, zone) -> np.ndarray:
+    """Free surface above each buffer particle, for its hydrostatic start: an outlet's imposed
+    level, else that of the nearest fluid particle."""
+    if len(buffer) == 0:
+        return np.zeros(0)
+    _, nearest = cKDTree(fluid.position).query(buffer)
+    out = fluid.surface[nearest]
+    for k, z in enumerate(case.open_boundaries.zones):
+        if z.level is not None:
+            out[zone == k + 1] = z.level
+    return out
