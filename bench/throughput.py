@@ -1,15 +1,17 @@
 """CPU throughput: particle-steps per second, microseconds per particle-step, pair interactions.
 
     python bench/throughput.py [--quick] [--threads 1,2] [--repeats 3]
-        [--sections dbc,mdbc,rolling]
+        [--sections dbc,mdbc,rolling,open]
 
 Each figure is the median of ``--repeats`` timed runs of a fixed number of symplectic steps (two
 force evaluations each) after the kernels are compiled and warmed up; probes and output are not
 included. Full physics: Wendland, Tait, artificial viscosity, Fourtakas density diffusion, DBC
 (and mDBC for the mDBC/DBC ratio). ``rolling``: the SPHERIC 10 tank at dp = 0.004 m rolling with
 its measured angle against the same tank held fixed, DBC and mDBC, time per step of each, the
-rolling and fixed runs alternating so that a drift of the machine reaches both. Run it on an
-idle machine: it prints the load average first.
+rolling and fixed runs alternating so that a drift of the machine reaches both. ``open``: the
+``open_channel_2d`` preset at dp = 0.0025 m (about 24,000 particles) with its inlet, outlet and
+Fick shifting against the same channel closed by walls at both ends without shifting, time per
+step, alternating alike. Run it on an idle machine: it prints the load average first.
 """
 
 from __future__ import annotations
@@ -81,6 +83,45 @@ def rolling_cost(threads, repeats, steps=150):
                   f"{ms[False] / ms[True]:.3f} |", flush=True)
 
 
+def channel(open_ends: bool, dp=0.0025):
+    """The open channel preset at ``dp``: with its zones and Fick shifting, or closed by walls
+    at both ends (where the buffers were) without shifting."""
+    data = preset_dict("open_channel_2d")
+    over = {"resolution": {"dp": dp}}
+    if open_ends:
+        over["physics"] = {"shifting": {"scheme": "fick"}}
+    else:
+        bed = data["geometry"]["solids"][0]
+        ends = [{"type": "box", "name": name, "min": [x, -0.04], "max": [x + 0.04, 0.2]}
+                for name, x in (("start", -0.04), ("end", 1.0))]
+        over["open_boundaries"] = None
+        over["geometry"] = {"solids": [bed] + ends}
+    return case_from_dict(apply_overrides(data, over))
+
+
+def open_cost(threads, repeats, steps=300):
+    """Open channel (inlet, outlet, shifting) / closed channel time per step."""
+    print("\nOpen boundaries: open_channel_2d at dp = 0.0025 m, inlet + outlet + Fick shifting "
+          "against closed ends without shifting\n"
+          "| threads | open particles | closed particles | open ms/step | closed ms/step | "
+          "ratio |\n|---|---|---|---|---|---|")
+    for t in threads:
+        runs = {kind: make(channel(kind), threads=t) for kind in (True, False)}
+        dt_next = {kind: math.inf for kind in runs}
+        walls = {True: [], False: []}
+        for k in range(repeats + 1):       # the first round compiles and warms up
+            for kind, b in runs.items():
+                t0 = time.perf_counter()
+                for _ in range(steps):
+                    dt_next[kind] = b.step(dt_next[kind], 0.0).dt_next
+                if k:
+                    walls[kind].append(time.perf_counter() - t0)
+        ms = {kind: 1e3 * statistics.median(v) / steps for kind, v in walls.items()}
+        n = {kind: b.nb + b.nfa for kind, b in runs.items()}
+        print(f"| {t} | {n[True]:,} | {n[False]:,} | {ms[True]:.3f} | {ms[False]:.3f} | "
+              f"{ms[True] / ms[False]:.3f} |", flush=True)
+
+
 def array_bytes(b) -> int:
     import numpy as np
     return sum(v.nbytes for v in vars(b).values() if isinstance(v, np.ndarray))
@@ -118,6 +159,8 @@ def main():
         dbc_and_mdbc(threads, args.repeats, args.quick, "mdbc" in sections)
     if "rolling" in sections:
         rolling_cost(threads, args.repeats)
+    if "open" in sections:
+        open_cost(threads, args.repeats)
     print(f"\nload average after: {load_average():.2f}")
 
 

@@ -16,8 +16,9 @@ import math
 
 import numpy as np
 
-from engine.backends.interactions import (INLET, OUTLET, Z_CORNER, Z_DEPTH, Z_EDGE1, Z_EDGE2,
-                                          Z_LEN1, Z_LEN2, Z_LEVEL, Z_NORMAL)
+from engine.backends.interactions import (INLET, OUTLET, Z_COLUMNS, Z_CORNER, Z_DEPTH, Z_EDGE1,
+                                          Z_EDGE2, Z_IMPOSED, Z_LEN1, Z_LEN2, Z_LEVEL,
+                                          Z_NORMAL)
 from engine.case.open_boundaries import buffer_layers, default_headroom
 
 # The ledger's entries, in the order the kernels count them.
@@ -31,7 +32,7 @@ class OpenBoundaryZones:
         ob = case.open_boundaries
         self.case, self.zones_def = case, ob.zones
         dim = case.dimension
-        self.table = np.zeros((len(ob.zones), 16))
+        self.table = np.zeros((len(ob.zones), Z_COLUMNS))
         self.types = np.array([INLET if z.type == "inlet" else OUTLET for z in ob.zones],
                               np.int64)
         for k, z in enumerate(ob.zones):
@@ -42,14 +43,15 @@ class OpenBoundaryZones:
             row[Z_LEN1], row[Z_LEN2] = l1, l2
             row[Z_DEPTH] = buffer_layers(case) * case.dp
             row[Z_LEVEL] = math.nan if z.level is None else z.level
+            row[Z_IMPOSED] = float(z.imposed())
         self.speed = np.zeros(len(ob.zones))
         self.headroom = default_headroom(case)
 
     def at(self, t: float) -> np.ndarray:
-        """The inlets' speeds along their normals at time ``t`` (0 for outlets)."""
+        """The zones' imposed speeds through their faces at time ``t`` (0 where none is)."""
         dim = self.case.dimension
         for k, z in enumerate(self.zones_def):
-            self.speed[k] = z.speed(dim, t) if z.type == "inlet" else 0.0
+            self.speed[k] = z.speed(dim, t)
         return self.speed
 
 

@@ -107,11 +107,10 @@ class Report:
 
 
 def make_backend(name: str, case: Case, particles, features: Features, threads=None):
-    """The backend for ``cpu``, ``cuda`` or ``auto`` (the GPU when one is usable and the case
-    needs nothing it lacks: open boundaries run on the CPU only so far)."""
+    """The backend for ``cpu``, ``cuda`` or ``auto`` (the GPU when one is usable)."""
     if name == "auto":
         from engine.backends.cuda import cuda_available
-        name = "cuda" if cuda_available() and not features.open_boundaries else "cpu"
+        name = "cuda" if cuda_available() else "cpu"
     if name == "cpu":
         from engine.backends.cpu import CpuBackend
         return CpuBackend(case, particles, features, threads=threads)
@@ -484,7 +483,7 @@ class Simulation:
         r.steps, r.t_reached = self.step, self.t
         if self.backend.zones is not None:
             self.backend.drop_removed()
-            r.open_boundaries = {**ledger(self.backend.ob_counts),
+            r.open_boundaries = {**ledger(self.backend.ledger_counts()),
                                  "active_end": int(self.backend.nfa),
                                  "headroom": self.backend.zones.headroom}
         r.energy_growth_max = self.guards.max_growth

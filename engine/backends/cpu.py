@@ -107,7 +107,7 @@ class CpuBackend(Backend):
         k.pressures(self.rho, self.press, nb + nfa, prm)
         k.fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
                        self.bstart, self.fstart, g.nx, g.ny, prm, self.acc, self.drho,
-                       self.vrate, self.near, self.shift)
+                       self.vrate, self.near, self.shift, self.kind)
         if self.features.boundary == "dbc":
             k.boundary_continuity(self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny,
                                   prm, self.drho)
@@ -170,6 +170,9 @@ class CpuBackend(Backend):
         n = self.nb + self.nfa
         return {"position": self.pos[:, :n].T, "velocity": self.vel[:, :n].T,
                 "density": self.rho[:n], "id": self.ids[:n]}
+
+    def ledger_counts(self):
+        return self.ob_counts
 
     def zone_kinds(self):
         """Open boundaries: 0 for fluid, k + 1 for a buffer particle of zone k (host_arrays'

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.backends.base import BOUNDARY_ARRAYS, Backend
-from engine.case import CaseError
+from engine.backends.interactions import OUTFLOW, Z_COLUMNS
 
 
 def cuda_available() -> bool:
@@ -38,7 +38,7 @@ def device_name() -> str:
 
 
 # The particle arrays the fluid sort permutes into spare buffers (then swapped with them).
-SORTED = ("pos", "vel", "rho", "ids", "keys")
+SORTED = ("pos", "vel", "rho", "ids", "keys", "kind")
 
 
 class CudaBackend(Backend):
@@ -46,10 +46,6 @@ class CudaBackend(Backend):
     launches = reads = 0      # kernel launches and blocking device-to-host reads so far
 
     def __init__(self, case, particles, features):
-        if features.open_boundaries:
-            raise CaseError([{"field": "open_boundaries",
-                              "message": "run on the cpu backend only so far (the GPU kernels "
-                                         "have no zone passes yet): use backend cpu or auto"}])
         if not cuda_available():
             raise RuntimeError("no usable CUDA GPU (numba.cuda.is_available() is False); use "
                                "the cpu backend, or NUMBA_ENABLE_CUDASIM=1 for the simulator")
@@ -102,6 +98,18 @@ class CudaBackend(Backend):
         self.shift = zeros((dim + 1, nf if self.features.shifting else 1), ft)
         if self.normal is None:
             self.normal = cuda.to_device(np.zeros((dim, 1)))
+        if self.zones is not None:       # the buffers' new state, before it is written
+            self.buffer_rho = zeros(nf, ft)
+            self.buffer_vel = zeros((dim, nf), ft)
+            self.zone_table = cuda.to_device(self.zones.table)
+            self.zone_types = cuda.to_device(self.zones.types)
+            self.next_id_host = int(self.next_id.copy_to_host()[0])
+        else:
+            self.zone_table = cuda.to_device(np.zeros((1, Z_COLUMNS)))
+            self.zone_types = cuda.to_device(np.zeros(1, np.int64))
+            self.ob_counts = cuda.to_device(np.zeros(5, np.int64))
+            self.next_id_host = 0
+        self.made = 0
 
     def _go(self, kernel, n, *args, threads=None):
         """Launch ``kernel`` over ``n`` threads (or one block of ``threads``), counted."""
@@ -196,7 +204,7 @@ class CudaBackend(Backend):
         threads = nb + nfa if self.features.boundary == "dbc" else nfa
         self._go(self.kernels.forces, threads, self.pos, self.vel, self.rho, self.press, nb,
                  nfa, self.keys, self.bstart, self.fstart, g.nx, g.ny, self.params, self.acc,
-                 self.drho, self.vrate, self.near, self.shift, self.tally)
+                 self.drho, self.vrate, self.near, self.shift, self.tally, self.kind)
 
     def force_stats(self):
         return self._maxima(self._read(self.tally, self.tally_host))
@@ -215,24 +223,53 @@ class CudaBackend(Backend):
     def predict(self, dt):
         self._go(self.kernels.predictor, max(self.nfa, self.nb), self.pos, self.vel,
                  self.rho, self.press, self.acc, self.drho, self.nb, self.nfa, 0.5 * dt,
-                 self.pos_n, self.vel_n, self.rho_n, self.params)
+                 self.pos_n, self.vel_n, self.rho_n, self.params, self.kind)
 
     def correct(self, dt):
-        g = self.grid
+        g, gk = self.grid, self.gk
+        zones = (self.zone_table, self.zone_types, self.next_id_host, self.n, self.ob_counts)
         self._go(self.kernels.corrector, max(self.nfa, self.nb), self.pos, self.vel,
                  self.rho, self.acc, self.drho, self.nb, self.nfa, dt, self.pos_n, self.vel_n,
                  self.rho_n, self.params, self.status, self.near, self.normal, self.shift,
-                 self.keys, self.counts, g.nx, g.ny, g.nz, g.ncells, self.tally)
+                 self.keys, self.counts, g.nx, g.ny, g.nz, g.ncells, self.tally, self.kind,
+                 self.ids, *zones)
         self.counts_stale = False
         t = self._read(self.tally, self.tally_host)
-        self.pending_flagged = int(t[3])
-        return self.pending_flagged, int(t[4]), float(t[5]), self._maxima(t)
+        flagged = int(t[3])
+        # The zones' removals leave with the flagged at the next sort; new particles are
+        # active (and counted in their cells) now.
+        self.pending_flagged = flagged + int(t[gk.TALLY_REMOVED])
+        self.made = -1 if t[gk.TALLY_FULL] > 0 else int(t[gk.TALLY_MADE])
+        if self.made > 0:
+            self.nfa += self.made
+            self.next_id_host += self.made
+        return flagged, int(t[4]), float(t[5]), self._maxima(t)
+
+    # Open boundaries --------------------------------------------------------------------------
+    def fill_buffers(self, speeds):
+        g, nb, nfa = self.grid, self.nb, self.nfa
+        zspeed = self.cuda.to_device(speeds)
+        self._go(self.kernels.buffer_state, nfa, self.pos, self.vel, self.rho, self.kind, nb,
+                 nfa, self.zone_table, self.zone_types, zspeed, self.fstart, g.nx, g.ny, g.nz,
+                 self.params, self.buffer_rho, self.buffer_vel)
+        self._go(self.kernels.buffer_write, nfa, self.rho, self.vel, self.press, self.kind, nb,
+                 nfa, self.buffer_rho, self.buffer_vel, self.params)
+
+    def pass_zones(self) -> int:
+        """The zones' pass ran in the corrector: how many it made, or -1 (storage full)."""
+        return self.made
+
+    def zone_kinds(self):
+        return self._read(self.kind)[:self.nb + self.nfa]
+
+    def ledger_counts(self):
+        return self._read(self.ob_counts)
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
         nb, nfa = self.nb, self.nfa
         status = self._read(self.status)[:nfa]
-        idx = np.nonzero(status)[0]
+        idx = np.nonzero((status != 0) & (status != OUTFLOW))[0]
         i = nb + idx
         pos, vel = self._read(self.pos), self._read(self.vel)
         where = pos[:, i].T.copy()
@@ -342,12 +379,28 @@ class CudaBackend(Backend):
         names = ("pos", "vel", "rho", "ids", "keys", "status", "bstart", "brow",
                  "sensor_acc") + tuple(
             n for n in BOUNDARY_ARRAYS if n not in ("pos", "vel", "rho", "ids", "keys"))
-        return {name: self._read(getattr(self, name)) for name in names
-                if getattr(self, name) is not None}
+        if self.zones is not None:
+            names += ("kind", "ob_counts")
+        out = {name: self._read(getattr(self, name)) for name in names
+               if getattr(self, name) is not None}
+        if self.zones is not None:
+            out["next_id"] = np.array([self.next_id_host], np.int64)
+        return out
 
     def import_arrays(self, arrays):
         """A checkpoint's arrays; the next step sorts them (with the active count the caller
-        restores: excluded particles stay past it)."""
+        restores: excluded particles stay past it). Storage of another size than the
+        checkpoint's (open boundaries: see ``CpuBackend.import_arrays``) takes the slots both
+        have."""
         for name, value in arrays.items():
-            getattr(self, name).copy_to_device(np.ascontiguousarray(value))
+            if name == "next_id":
+                self.next_id_host = int(value[0])
+                continue
+            a = getattr(self, name)
+            if a.shape != value.shape:
+                full = a.copy_to_host()
+                m = min(a.shape[-1], value.shape[-1])
+                full[..., :m] = value[..., :m]
+                value = full
+            a.copy_to_device(np.ascontiguousarray(value))
         self.counts_stale = True

@@ -33,7 +33,8 @@ import math
 from numba import cuda, float64, int64
 
 from engine.backends.features import Features
-from engine.backends.interactions import (OK, KernelSet, compiled_physics,
+from engine.backends.interactions import (INLET, OK, OUTFLOW, REMOVE, TO_BUFFER, TO_FLUID,
+                                          Z_DEPTH, Z_NORMAL, KernelSet, compiled_physics,
                                           particle_functions, specialise)
 from engine.eos import tait_internal_energy as _tait_internal_energy
 from engine.neighbours import cell_key as _cell_key
@@ -54,15 +55,63 @@ tait_internal_energy = _device(_tait_internal_energy)
 pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at = None
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
+zone_transition_at = buffer_state_at = predict_buffer_at = correct_buffer_at = None
+pass_zone = None
 
 
 def blocks(n: int) -> int:
     return max((n + THREADS - 1) // THREADS, 1)
 
 
+def pass_zone_in(dim: int):
+    """``pass_zone`` for ``dim`` dimensions (a compile-time constant of the closure)."""
+    DIM = dim
+
+    def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
+                  next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm):
+        """The open boundaries' pass of particle ``nb + ii`` after its corrector (as the CPU's
+        ``zone_transitions``): a removed one gets status OUTFLOW (``tally[TALLY_REMOVED]``
+        counts it), and an inlet particle that became fluid makes a new one in the next free
+        slot past the active ones (taken with an atomic in ``tally[TALLY_MADE]``; counted in
+        its cell here; ``tally[TALLY_FULL]`` when no slot is left). ``ledger`` adds (made,
+        removed, buffer to fluid, fluid to buffer, fluid removed)."""
+        i = nb + ii
+        action, z = zone_transition_at(i, pos, kind, zones, ztype)
+        if action == REMOVE:
+            status[ii] = OUTFLOW
+            cuda.atomic.add(tally, TALLY_REMOVED, 1.0)
+            cuda.atomic.add(ledger, 1, 1)
+            if kind[i] == 0:
+                cuda.atomic.add(ledger, 4, 1)
+        elif action == TO_BUFFER:
+            kind[i] = z + 1
+            cuda.atomic.add(ledger, 3, 1)
+        elif action == TO_FLUID:
+            kind[i] = 0
+            cuda.atomic.add(ledger, 2, 1)
+            if ztype[z] == INLET:
+                slot = int(cuda.atomic.add(tally, TALLY_MADE, 1.0))
+                j = nb + nfa + slot
+                if j >= capacity:
+                    cuda.atomic.max(tally, TALLY_FULL, 1.0)
+                    return
+                for d in range(DIM):
+                    col = d if d < DIM - 1 or DIM == 3 else 2
+                    pos[d, j] = pos[d, i] - zones[z, Z_DEPTH] * zones[z, Z_NORMAL + col]
+                    vel[d, j] = vel[d, i]
+                rho[j] = rho[i]
+                ids[j] = next_id + slot
+                kind[j] = z + 1
+                status[nfa + slot] = OK
+                cuda.atomic.add(ledger, 0, 1)
+                count_cell(pos, j, False, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx, ny, nz,
+                           ncells, keys, counts)
+    return pass_zone
+
+
 @functools.lru_cache(maxsize=None)
 def cuda_kernels(feat: Features) -> KernelSet:
-    DIM, DBC = feat.dim, feat.boundary == "dbc"
+    DIM, DBC, OPEN = feat.dim, feat.boundary == "dbc", feat.open_boundaries
 
     def pressures(rho, press, n, prm):
         i = cuda.grid(1)
@@ -70,7 +119,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm, acc, drho,
-               vrate, near, shift, tally):
+               vrate, near, shift, tally, kind):
         """Fluid forces and continuity; with DBC the first ``nb`` threads take the boundary
         continuity. The block's largest |a|^2, |v|^2 and viscous rate go to ``tally[0:3]``."""
         k = cuda.grid(1)
@@ -80,7 +129,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             boundary_continuity_at(k, pos, vel, keys, fstart, nx, ny, prm, drho)
         elif 0 <= ii < nfa:
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate, near, shift)
+                            acc, drho, vrate, near, shift, kind)
             for d in range(DIM):
                 a2 += acc[d, ii] * acc[d, ii]
                 v2 += vel[d, nb + ii] * vel[d, nb + ii]
@@ -96,36 +145,67 @@ def cuda_kernels(feat: Features) -> KernelSet:
                                   prm)
             pressure_at(b, rho, press, prm)
 
-    def predictor(pos, vel, rho, press, acc, drho, nb, nfa, half, pos_n, vel_n, rho_n, prm):
+    def predictor(pos, vel, rho, press, acc, drho, nb, nfa, half, pos_n, vel_n, rho_n, prm,
+                  kind):
         """Symplectic predictor, and the pressures of the predicted densities."""
         k = cuda.grid(1)
         if k < nfa:
-            predict_fluid_at(k, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n)
+            if OPEN and kind[nb + k] != 0:
+                predict_buffer_at(k, pos, vel, rho, nb, half, pos_n, vel_n, rho_n)
+            else:
+                predict_fluid_at(k, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n)
             pressure_at(nb + k, rho, press, prm)
         if DBC and k < nb:
             predict_boundary_at(k, rho, drho, half, rho_n, prm)
             pressure_at(k, rho, press, prm)
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
-                  near, normal, shift, keys, counts, nx, ny, nz, ncells, tally):
+                  near, normal, shift, keys, counts, nx, ny, nz, ncells, tally, kind, ids,
+                  zones, ztype, next_id, capacity, ledger):
         """Symplectic corrector. Each fluid particle gets its cell key for the next sort
         (``ncells`` if flagged) and is counted in ``counts``; the block's flagged particles,
-        those inside solids and the largest depth inside one go to ``tally[3:6]``."""
+        those inside solids and the largest depth inside one go to ``tally[3:6]``. With open
+        boundaries, then the zones' pass (:func:`pass_zone`)."""
         k = cuda.grid(1)
         flagged = inside = 0.0
         depth = -math.inf
         if k < nfa:
-            code, depth = correct_fluid_at(k, pos, vel, rho, acc, drho, nb, dt, pos_n, vel_n,
-                                           rho_n, prm, status, near, normal, shift)
+            if OPEN and kind[nb + k] != 0:
+                correct_buffer_at(k, pos, vel, nb, dt, pos_n, status)
+                code = OK
+            else:
+                code, depth = correct_fluid_at(k, pos, vel, rho, acc, drho, nb, dt, pos_n,
+                                               vel_n, rho_n, prm, status, near, normal, shift)
             if code != OK:
                 flagged = 1.0
             if depth > prm.inside_depth:
                 inside = 1.0
+            if OPEN and code == OK:
+                pass_zone(k, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
+                          next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm)
             count_cell(pos, nb + k, status[k] != 0, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx,
                        ny, nz, ncells, keys, counts)
         if DBC and k < nb:
             correct_boundary_at(k, rho, drho, dt, rho_n, prm)
         block_reduce(tally, 3, flagged, inside, depth, True)
+
+    def buffer_state(pos, vel, rho, kind, nb, nfa, zones, ztype, zspeed, fstart, nx, ny, nz,
+                     prm, rho_out, vel_out):
+        """Open boundaries: each buffer particle's density and velocity from the fluid, into
+        ``rho_out``/``vel_out`` (``buffer_write`` puts them in place: the fits read the
+        buffers too, so none is written before all are computed)."""
+        k = cuda.grid(1)
+        if k < nfa and kind[nb + k] != 0:
+            buffer_state_at(nb + k, k, pos, vel, rho, kind, zones, ztype, zspeed, fstart, nx,
+                            ny, nz, prm, rho_out, vel_out)
+
+    def buffer_write(rho, vel, press, kind, nb, nfa, rho_out, vel_out, prm):
+        k = cuda.grid(1)
+        if k < nfa and kind[nb + k] != 0:
+            rho[nb + k] = rho_out[k]
+            for d in range(DIM):
+                vel[d, nb + k] = vel_out[d, k]
+            pressure_at(nb + k, rho, press, prm)
 
     def probe_points(points, pos, rho, press, fstart, nx, ny, nz, prm, out):
         """Probes: ``out[:, k] = (sum V W, sum p V W)`` at each point (one thread each)."""
@@ -155,8 +235,8 @@ def cuda_kernels(feat: Features) -> KernelSet:
                     acc[s, 1] += dt
                 acc[s, 2] += dt
 
-    def permute_fluid(order, nb, nfa, n, pos, vel, rho, ids, keys, pos2, vel2, rho2, ids2,
-                      keys2, press, status, counts, prm):
+    def permute_fluid(order, nb, nfa, n, pos, vel, rho, ids, keys, kind, pos2, vel2, rho2,
+                      ids2, keys2, kind2, press, status, counts, prm):
         """Rows ``0..n`` of the particle arrays into their spares: the fluid rows
         ``nb..nb + nfa`` in the cell order of ``order``, the others (boundary, excluded fluid)
         as they are; the pressures of the densities, the fluid's status cleared, and
@@ -171,6 +251,8 @@ def cuda_kernels(feat: Features) -> KernelSet:
             rho2[k] = rho[src]
             ids2[k] = ids[src]
             keys2[k] = keys[src]
+            if OPEN:
+                kind2[k] = kind[src]
             pressure_at(k, rho2, press, prm)
             if nb <= k < nb + nfa:
                 status[k - nb] = 0
@@ -185,11 +267,14 @@ def cuda_kernels(feat: Features) -> KernelSet:
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
 
     bodies = particle_functions(feat, PHYSICS[feat.precision], _device)
+    bodies["pass_zone"] = _device(specialise(pass_zone_in(DIM), bodies, feat.variant))
     kernels = {"pressures": pressures, "forces": forces, "permute_fluid": permute_fluid,
                "probe_points": probe_points, "sensors_now": sensors_now,
                "move_boundary": move_boundary, "predictor": predictor, "corrector": corrector}
     if not DBC:
         kernels["mdbc_ghost_density"] = mdbc_ghost_density
+    if OPEN:
+        kernels.update(buffer_state=buffer_state, buffer_write=buffer_write)
     # float32 neighbour sums with fast maths (flush to zero, approximate division and square
     # root, fused multiply-adds): no finite-math assumption, so a NaN still reaches the
     # corrector's check, which is compiled without it.
@@ -204,8 +289,10 @@ PAIR_KERNELS = ("forces", "mdbc_ghost_density")
 # The cell sort on the device, and the step's tally --------------------------------------------
 
 # The tally's slots: the time-step maxima (|a|^2, |v|^2, viscous rate), then the corrector's
-# flagged particles, particles inside solids and largest depth inside one.
-TALLY = 6
+# flagged particles, particles inside solids and largest depth inside one; with open
+# boundaries the particles the zones made and removed, and 1 when the storage ran out.
+TALLY_DEPTH, TALLY_MADE, TALLY_REMOVED, TALLY_FULL = 5, 6, 7, 8
+TALLY = 9
 
 
 @_device
@@ -272,7 +359,7 @@ def prefix_sum(counts, first, table, fill, tally):
     partial = cuda.shared.array(SCAN_THREADS, dtype=int64)
     t = cuda.threadIdx.x
     if t < TALLY:      # every slot at 0 but the depth's, which starts at -inf
-        tally[t] = -math.inf if t == TALLY - 1 else 0.0
+        tally[t] = -math.inf if t == TALLY_DEPTH else 0.0
     n = table.shape[0]
     chunk = (n + SCAN_THREADS - 1) // SCAN_THREADS
     lo = min(t * chunk, n)

@@ -48,6 +48,7 @@ OK, RHO_OUT, LEFT_DOMAIN, NOT_FINITE, OUTFLOW = 0, 1, 2, 3, 4
 # Open boundaries: zone types, the columns of the zone table, what a step does to a particle.
 INLET, OUTLET = 1, 2
 Z_CORNER, Z_NORMAL, Z_EDGE1, Z_EDGE2, Z_LEN1, Z_LEN2, Z_DEPTH, Z_LEVEL = 0, 3, 6, 9, 12, 13, 14, 15
+Z_IMPOSED, Z_COLUMNS = 16, 17      # 1 where an outlet's speed is imposed
 STAY, REMOVE, TO_BUFFER, TO_FLUID = 0, 1, 2, 3
 
 PHYSICS = {
@@ -356,15 +357,18 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     MOVING = feat.moving
     WALL_DIFF = feat.wall_diffusion
     SHIFT = feat.shifting
+    OPEN = feat.open_boundaries
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
         press[i] = tait_pressure(rho[i], REAL(prm.b_coef), REAL(prm.inv_rho0))
 
     def fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                        acc, drho, vrate, near, shift):
+                        acc, drho, vrate, near, shift, kind):
         """Eqs. 1 and 5 for fluid particle ``nb + ii``: its density rate, acceleration and
-        viscous time-step rate, summed over its boundary and fluid neighbours; with the
+        viscous time-step rate, summed over its boundary and fluid neighbours (with open
+        boundaries, no density diffusion to or from a buffer particle: its density is imposed,
+        not conserved, and diffusing into it takes mass from the fluid); with the
         no-penetration or inside-solid features, also its nearest boundary particle (or -1);
         with shifting, its concentration gradient and position divergence (Eq. 14, over
         boundary and fluid neighbours alike, so that a wall does not read as a surface)."""
@@ -440,7 +444,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     rhoj = rho[j]
                     inv_rhoj = ONE / rhoj
                     dr += continuity_term(mass, vdotr, fac)
-                    if DIFF != 0:
+                    if DIFF != 0 and not (OPEN and kind[j] != 0):
                         ddr = rhoj - rhoi
                         if DIFF == 2:
                             x_h = -hyd_i * (gx * rx + gy * ry + gz * rz)
@@ -601,7 +605,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         that crossed an outlet's face joins its buffer (``TO_BUFFER``) and fluid that crossed
         an inlet's is removed (the inlet's buffer already fills that space); a buffer particle
         that crossed its face becomes fluid (``TO_FLUID``; at an inlet a new one takes its place
-        at the far side); one beyond the far side is removed (``REMOVE``)."""
+        at the far side); one beyond the far side, or out past the buffer's sides (an outlet's
+        velocity may carry it there), is removed (``REMOVE``)."""
         x, z = pos[0, i], pos[DIM - 1, i]
         y = pos[1, i] if DIM == 3 else 0.0
         k = kind[i] - 1
@@ -611,10 +616,11 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 if s < 0.0 and 0.0 <= a < zones[q, Z_LEN1] and 0.0 <= b < zones[q, Z_LEN2]:
                     return (TO_BUFFER if ztype[q] == OUTLET else REMOVE), q
             return STAY, -1
-        s = zone_coordinates_at(x, y, z, zones, k)[0]
+        s, a, b = zone_coordinates_at(x, y, z, zones, k)
         if s >= 0.0:
             return TO_FLUID, k
-        if s < -zones[k, Z_DEPTH]:
+        if s < -zones[k, Z_DEPTH] or not (0.0 <= a < zones[k, Z_LEN1]
+                                           and 0.0 <= b < zones[k, Z_LEN2]):
             return REMOVE, k
         return STAY, k
 
@@ -623,8 +629,9 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         """Density and velocity of buffer particle ``i`` (into ``rho_out[ii]``, ``vel_out[:,
         ii]``): the density extrapolated from the fluid at its mirror point across the face,
         with the first-order fit of mDBC (:func:`linear_fit_at`), or hydrostatic below an
-        outlet's imposed level; the velocity imposed along the normal at an inlet, extrapolated
-        like the density at an outlet."""
+        outlet's imposed level; the velocity imposed along the normal at an inlet (and at an
+        outlet whose speed is imposed), else the Shepard mean of the fluid's at the mirror
+        point."""
         k = kind[i] - 1
         x, z = pos[0, i], pos[DIM - 1, i]
         y = pos[1, i] if DIM == 3 else 0.0
@@ -647,10 +654,14 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
             col = d if d < DIM - 1 or DIM == 3 else 2      # the zone table is in (x, y, z)
             if ztype[k] == INLET:
                 vel_out[d, ii] = zspeed[k] * zones[k, Z_NORMAL + col]
+            elif zones[k, Z_IMPOSED] != 0.0:
+                vel_out[d, ii] = -zspeed[k] * zones[k, Z_NORMAL + col]
             else:
+                # Zeroth order (the fit's Shepard mean, cond_max -1): a velocity gradient
+                # extrapolated from the few neighbours of a splash throws buffer particles.
                 a00, b0, f_g, slope, cond = linear_fit_at(mx, my, mz, x, y, z, pos, rho,
                                                           vel[d], fstart, nx, ny, nz, prm)
-                vel_out[d, ii] = boundary_density(a00, b0, f_g, slope, cond, cond_max, ZERO,
+                vel_out[d, ii] = boundary_density(a00, b0, f_g, slope, cond, -ONE, ZERO,
                                                   -math.inf)
 
     def predict_buffer_at(ii, pos, vel, rho, nb, half, pos_n, vel_n, rho_n):

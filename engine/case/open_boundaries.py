@@ -36,11 +36,14 @@ class OpenZone(StrictModel):
     normal: Vector = Field(description="Direction into the fluid, perpendicular to the face "
                                        "(any length but zero).")
     velocity: float | Series | None = Field(
-        None, description="Inlet: speed along the normal [m/s], constant or a time series "
-                          "(linear between samples). Give this or flow_rate.")
+        None, description="Speed through the face [m/s], constant or a time series (linear "
+                          "between samples): an inlet's into the fluid (give this or "
+                          "flow_rate); an outlet's out of it, imposed (optional; default "
+                          "extrapolated from the fluid).")
     flow_rate: float | None = Field(
-        None, gt=0, description="Inlet: volume flow rate through the face, in flow_rate_units "
-                                "(per metre of width in 2D); the speed is flow_rate / area.")
+        None, gt=0, description="Instead of velocity: volume flow rate through the face, in "
+                                "flow_rate_units (per metre of width in 2D); the speed is "
+                                "flow_rate / area.")
     flow_rate_units: Literal["m3/s", "l/s"] = Field("m3/s", description="Default m3/s.")
     level: float | None = Field(
         None, description="Outlet: water level [m] imposed through a hydrostatic density in the "
@@ -62,8 +65,11 @@ class OpenZone(StrictModel):
         _, _, e1, e2, (l1, l2) = self.frame(dim)
         return l1 * l2 * float(np.linalg.norm(np.cross(e1, e2)))
 
+    def imposed(self) -> bool:
+        return self.velocity is not None or self.flow_rate is not None
+
     def speed(self, dim: int, t: float) -> float:
-        """Inlet speed along the normal at time ``t`` [m/s]."""
+        """Imposed speed through the face at time ``t`` [m/s] (0 where none is)."""
         if self.flow_rate is not None:
             return self.flow_rate * FLOW_UNITS[self.flow_rate_units] / self.area(dim)
         if isinstance(self.velocity, Series):
@@ -191,32 +197,29 @@ def _zone_shape_errors(zone, dim, loc, err):
 
 def _zone_kind_errors(zone, dim, loc, err):
     errors = []
-    if zone.type == "inlet":
-        if (zone.velocity is None) == (zone.flow_rate is None):
-            errors.append(err(loc + ("velocity",), "an inlet needs either velocity or "
-                                                   "flow_rate (one of them)"))
-        if zone.level is not None:
-            errors.append(err(loc + ("level",), "is for outlets: an inlet's water reaches the "
-                                                "top of its face", zone.level))
-        speeds = zone.velocity.value or [] if isinstance(zone.velocity, Series) else \
-            [zone.velocity or 0.0]
-        if any(v * (zone.velocity.scale if isinstance(zone.velocity, Series) else 1.0) < 0
-               for v in speeds):
-            errors.append(err(loc + ("velocity",), "must not be negative: an inlet's flow goes "
-                                                   "into the fluid (flow out needs an outlet)",
-                              zone.velocity))
-        if isinstance(zone.velocity, Series):
-            s = zone.velocity
-            if s.time is None or s.value is None or len(s.time) != len(s.value) or \
-                    len(s.time) < 2 or any(b <= a for a, b in zip(s.time, s.time[1:])):
-                errors.append(err(loc + ("velocity",), "a series needs at least two samples "
-                                                       "with increasing times"))
-    else:
-        for name in ("velocity", "flow_rate"):
-            if getattr(zone, name) is not None:
-                errors.append(err(loc + (name,), "is for inlets: an outlet's velocity is "
-                                                 "extrapolated from the fluid"))
+    if zone.type == "inlet" and not zone.imposed():
+        errors.append(err(loc + ("velocity",), "an inlet needs either velocity or flow_rate "
+                                               "(one of them)"))
+    if zone.velocity is not None and zone.flow_rate is not None:
+        errors.append(err(loc + ("flow_rate",), "give velocity or flow_rate, not both"))
+    if zone.type == "inlet" and zone.level is not None:
+        errors.append(err(loc + ("level",), "is for outlets: an inlet's water reaches the top "
+                                            "of its face", zone.level))
+    v = zone.velocity
+    if isinstance(v, Series):
+        if v.time is None or v.value is None or len(v.time) != len(v.value) or \
+                len(v.time) < 2 or any(b <= a for a, b in zip(v.time, v.time[1:])):
+            errors.append(err(loc + ("velocity",), "a series needs at least two samples with "
+                                                   "increasing times"))
+        elif any(x * v.scale < 0 for x in v.value):
+            errors.append(err(loc + ("velocity",), _NEGATIVE))
+    elif v is not None and v < 0:
+        errors.append(err(loc + ("velocity",), _NEGATIVE, v))
     return errors
+
+
+_NEGATIVE = ("must not be negative: an inlet's flow goes into the fluid, an outlet's out of "
+             "it")
 
 
 def _placement_errors(case, zone, box, loc, err):
@@ -246,9 +249,11 @@ def _placement_errors(case, zone, box, loc, err):
     elif in_fluid(behind):
         errors.append(err(loc + ("normal",), "points out of the fluid: it must point from "
                                              "the buffer into the fluid", zone.normal))
-    elif not in_fluid(ahead):
-        errors.append(err(loc + ("points",), "the face does not touch the fluid: put it on a "
-                                             "face of a fluid region", zone.points))
+    elif zone.type == "inlet" and not in_fluid(ahead):
+        # An outlet may wait for water to arrive (a drain under a nappe); an inlet with no
+        # water in front of it would start a jet into air.
+        errors.append(err(loc + ("points",), "the face does not touch the fluid: put an "
+                                             "inlet on a face of a fluid region", zone.points))
     return errors
 
 

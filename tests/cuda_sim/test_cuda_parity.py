@@ -279,3 +279,41 @@ def test_float32_on_the_gpu_follows_float64_on_the_cpu_on_the_wedge():
     wet = np.asarray(cpu.wall_sum) >= 0.25
     assert wet.sum() > 100
     assert np.abs(cpu.wall_pressures() - gpu.wall_pressures())[wet].max() <= 1e-3 * rho_g_h
+
+
+def test_open_boundaries_on_the_device_follow_the_cpu():
+    # A short channel with a fast inlet and an outlet whose speed is imposed, so that within
+    # the steps particles are made at the inlet and removed at the outlet. New particles get
+    # their ids in atomic order on the device (in cell order on the CPU), so the two are
+    # matched by position; everything else as in test_three_steps_agree_with_the_cpu.
+    from scipy.spatial import cKDTree
+    inlet = {"name": "in", "type": "inlet", "points": [[0.0, 0.0], [0.0, 0.1]],
+             "normal": [1.0, 0.0], "velocity": 1.0}
+    outlet = {"name": "out", "type": "outlet", "points": [[0.4, 0.0], [0.4, 0.1]],
+              "normal": [-1.0, 0.0], "velocity": 1.0}
+    case = preset("open_channel_2d", resolution={"dp": 0.02}, output={"vtk": False},
+                  geometry={"fluid": [{"type": "box", "min": [0, 0], "max": [0.4, 0.1]}],
+                            "solids": [{"type": "box", "name": "bed", "min": [-0.12, -0.08],
+                                        "max": [0.52, 0.0]}]},
+                  open_boundaries={"zones": [inlet, outlet]}, probes=[])
+    cpu, gpu = _pair(case)
+    dt_c = dt_g = math.inf
+    t = 0.0
+    for _ in range(25):       # about 0.02 s: the first layers have crossed both faces
+        out_c, out_g = cpu.step(dt_c, 0.0, t), gpu.step(dt_g, 0.0, t)
+        assert out_c.dt == pytest.approx(out_g.dt, rel=1e-9)
+        dt_c, dt_g, t = out_c.dt_next, out_g.dt_next, t + out_c.dt
+    for b in (cpu, gpu):
+        b.drop_removed()
+    assert list(cpu.ledger_counts()) == list(gpu.ledger_counts())
+    made, removed = cpu.ledger_counts()[:2]
+    assert made > 0 and removed > 0
+    a, b = cpu.host_arrays(), gpu.host_arrays()
+    assert len(a["id"]) == len(b["id"]) and len(np.unique(b["id"])) == len(b["id"])
+    dist, match = cKDTree(np.asarray(b["position"])).query(np.asarray(a["position"]))
+    assert dist.max() <= 1e-12
+    assert np.array_equal(np.sort(a["id"][:cpu.nb]), np.sort(b["id"][match][:cpu.nb]))
+    vscale = max(np.abs(a["velocity"]).max(), 1e-3)
+    assert np.abs(a["velocity"] - b["velocity"][match]).max() <= 1e-10 * vscale
+    assert np.abs(a["density"] - b["density"][match]).max() <= 1e-10 * case.fluid.rho0
+    assert np.array_equal(cpu.zone_kinds(), gpu.zone_kinds()[match])

@@ -3,6 +3,8 @@ ledger, an uninterrupted run and the mass balance of uniform channel flow."""
 
 from __future__ import annotations
 
+import math
+
 import h5py
 import numpy as np
 import pytest
@@ -200,3 +202,24 @@ def test_a_3d_channel_lets_water_through_its_rectangular_faces(tmp_path):
     assert led["active_end"] - n0 == led["made"] - led["removed"] == \
         np.count_nonzero(frame["kind"] == 1) - n0
     assert report.n_excluded == 0
+
+
+def _rehbock_q(h, p):
+    return (0.611 + 0.08 * h / p) * (2.0 / 3.0) * math.sqrt(2 * 9.81) * h ** 1.5
+
+
+def test_a_short_weir_run_settles_on_the_rehbock_head(tmp_path):
+    # The weir_2d preset (mDBC): 60.8 l/s/m over a plate 0.2 m high should stand 0.1 m over
+    # the crest. The issue's tolerance: the discharge the Rehbock equation gives for the
+    # measured head within 10 % of the imposed one, over each half of the last 1.5 s (steady,
+    # not passing through). Measured: about -5 % (the head 3 % low; docs/validation.md).
+    case = preset("weir_2d", physics={"boundary": "mdbc"}, time={"end": 3.0})
+    sim = Simulation(case, tmp_path)
+    report = sim.run()
+    assert report.verdict == "completed", report.message
+    q = case.open_boundaries.zones[0].flow_rate * 1e-3
+    t, level, *_ = sim.series["pool"]
+    t, head = np.asarray(t), np.asarray(level) - 0.2
+    for a, b in ((1.5, 2.25), (2.25, 3.01)):
+        h = np.nanmean(head[(t >= a) & (t < b)])
+        assert _rehbock_q(h, 0.2) == pytest.approx(q, rel=0.10), (a, b, h)

@@ -74,6 +74,14 @@ HOSTILE = [
     ("post", "/cases/scene", {"json": {"preset": "dam_break_2d", "overrides": {
         "resolution": {"dp": -1}}}}, 422, "greater than 0"),
     ("post", "/cases/scene", {"json": {"case": {"dimension": 3}}}, 422, "case.resolution"),
+    ("post", "/jobs", {"json": {"preset": "open_channel_2d", "overrides": {"open_boundaries": {
+        "zones": [{"name": "in", "type": "inlet", "points": [[0.0, 0.0], [0.0, 0.1]],
+                   "normal": [-1.0, 0.0], "velocity": 0.1}]}}}}, 422,
+     "case.open_boundaries.zones[0].normal"),
+    ("post", "/jobs", {"json": {"preset": "open_channel_2d", "overrides": {"geometry": {
+        "solids": [{"type": "box", "name": "bed", "min": [-0.1, -0.04], "max": [1.1, 0.0]},
+                   {"type": "box", "name": "post", "min": [-0.06, 0.0],
+                    "max": [-0.02, 0.2]}]}}}}, 422, "cuts a solid"),
 ]
 
 

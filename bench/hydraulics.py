@@ -1,0 +1,211 @@
+"""Open boundaries against hydraulics: a sharp-crested weir (Rehbock) and a submerged orifice.
+
+- ``weir``: the ``weir_2d`` preset at each discharge asked; the head over the crest, measured
+  4.5 heads upstream, against the Rehbock weir equation Q = Cd (2/3) sqrt(2 g) h^1.5,
+  Cd = 0.611 + 0.08 h/P. The error is that of the discharge the equation gives for the measured
+  head (the issue's 10 %), beside that of the head.
+- ``orifice``: the ``orifice_2d`` preset at each discharge; the head difference across the
+  gate gives Cd = Q / (a sqrt(2 g dH)), against 0.6 (the issue's 15 %).
+
+Each run starts with its upstream pool at nine tenths of the expected head (so the steady state
+is reached, not started from) and the head is averaged over the last ``--average`` seconds;
+the drift over that window (first third against last third) says how steady it was. Runs go in
+``--jobs`` processes of one thread each. Prints a table with the run time beside each error,
+and with ``--plot`` writes one PNG per case.
+
+    python bench/hydraulics.py [--cases weir,orifice] [--dp 0.01] [--methods dbc,mdbc]
+        [--jobs 2] [--t-end 4] [--average 2.5] [--middle-only] [--out runs/hydraulics]
+        [--plot docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench._common import preset_case  # noqa: E402
+
+G = 9.81
+WEIR_P = 0.2            # crest height of weir_2d [m]
+WEIR_HEADS = (0.07, 0.1, 0.13)         # heads the discharges are chosen for [m]
+ORIFICE_A = 0.08        # opening of orifice_2d [m]
+ORIFICE_LEVEL = 0.3     # its outlet's level [m]
+ORIFICE_DH = (0.06, 0.12)
+
+
+def rehbock_q(h: float, p: float = WEIR_P) -> float:
+    """Discharge per metre over a sharp-crested weir of height ``p`` at head ``h``."""
+    return (0.611 + 0.08 * h / p) * (2.0 / 3.0) * math.sqrt(2 * G) * h ** 1.5
+
+
+def rehbock_head(q: float, p: float = WEIR_P) -> float:
+    h = (q / (0.611 * (2.0 / 3.0) * math.sqrt(2 * G))) ** (2.0 / 3.0)
+    for _ in range(100):
+        h = (q / ((0.611 + 0.08 * h / p) * (2.0 / 3.0) * math.sqrt(2 * G))) ** (2.0 / 3.0)
+    return h
+
+
+def orifice_q(dh: float, cd: float = 0.6) -> float:
+    return cd * ORIFICE_A * math.sqrt(2 * G * dh)
+
+
+def _zones(base, flow):
+    inlet, outlet = (dict(z) for z in base["open_boundaries"]["zones"])
+    inlet["flow_rate"], inlet["flow_rate_units"] = flow * 1e3, "l/s"
+    return {"zones": [inlet, outlet]}
+
+
+def weir_case(head, dp, method, t_end):
+    from engine.presets import preset_dict
+    base = preset_dict("weir_2d")
+    pool = dict(base["geometry"]["fluid"][0])
+    pool["max"] = [pool["max"][0], WEIR_P + 0.9 * head]
+    return preset_case("weir_2d", resolution={"dp": dp}, physics={"boundary": method},
+                       open_boundaries=_zones(base, rehbock_q(head)),
+                       geometry={"fluid": [pool], "solids": base["geometry"]["solids"]},
+                       time={"end": t_end})
+
+
+def orifice_case(dh, dp, method, t_end):
+    from engine.presets import preset_dict
+    base = preset_dict("orifice_2d")
+    fluid = [dict(f) for f in base["geometry"]["fluid"]]
+    fluid[0]["max"] = [fluid[0]["max"][0], ORIFICE_LEVEL + 0.9 * dh]
+    return preset_case("orifice_2d", resolution={"dp": dp}, physics={"boundary": method},
+                       open_boundaries=_zones(base, orifice_q(dh)),
+                       geometry={"fluid": fluid, "solids": base["geometry"]["solids"]},
+                       time={"end": t_end})
+
+
+def run_one(job):
+    """One run in its own process (one thread): the averaged gauge levels and the cost."""
+    from engine.run import Simulation
+    kind, target, dp, method, t_end, average, out = job
+    case = (weir_case if kind == "weir" else orifice_case)(target, dp, method, t_end)
+    folder = Path(out) / f"{kind}_{target:g}_{method}_dp{dp:g}"
+    sim = Simulation(case, folder, threads=1)
+    report = sim.run()
+    levels, drift = {}, {}
+    for name, (t, v, *_) in sim.series.items():
+        t, v = np.asarray(t), np.asarray(v, float)
+        late = t >= t_end - average
+        third = max(late.sum() // 3, 1)
+        w = v[late]
+        levels[name] = float(np.nanmean(w))
+        drift[name] = float(np.nanmean(w[-third:]) - np.nanmean(w[:third]))
+    return {"kind": kind, "target": target, "dp": dp, "method": method,
+            "verdict": report.verdict, "message": report.message, "levels": levels,
+            "drift": drift, "run_time_s": report.wall_time_s,
+            "particles": report.n_fluid + report.n_boundary, "ledger": report.open_boundaries,
+            "folder": str(folder)}
+
+
+def weir_row(r):
+    q = rehbock_q(r["target"])
+    h = r["levels"]["pool"] - WEIR_P
+    return {"Q [l/s/m]": q * 1e3, "h Rehbock [mm]": rehbock_head(q) * 1e3, "h SPH [mm]": h * 1e3,
+            "head error": h / rehbock_head(q) - 1, "Q error": rehbock_q(h) / q - 1,
+            "drift [mm]": r["drift"]["pool"] * 1e3}
+
+
+def orifice_row(r):
+    q = orifice_q(r["target"])
+    dh = r["levels"]["upstream"] - r["levels"]["downstream"]
+    cd = q / (ORIFICE_A * math.sqrt(2 * G * max(dh, 1e-12)))
+    return {"Q [l/s/m]": q * 1e3, "dH theory [mm]": r["target"] * 1e3, "dH SPH [mm]": dh * 1e3,
+            "Cd SPH": cd, "Cd error": cd / 0.6 - 1,
+            "drift [mm]": (r["drift"]["upstream"] - r["drift"]["downstream"]) * 1e3}
+
+
+def print_table(results):
+    for kind, row_of in (("weir", weir_row), ("orifice", orifice_row)):
+        rows = [r for r in results if r["kind"] == kind]
+        if not rows:
+            continue
+        print(f"\n{kind}")
+        for r in sorted(rows, key=lambda r: (r["method"], -r["dp"], r["target"])):
+            if r["verdict"] != "completed":
+                print(f"  {r['method']} dp {r['dp']}: {r['verdict']}: {r['message']}")
+                continue
+            cells = "  ".join(f"{k} {v:+.3f}" if "error" in k else f"{k} {v:.4g}"
+                              for k, v in row_of(r).items())
+            print(f"  {r['method']:4s} dp {r['dp']:<6g} {cells}  run {r['run_time_s']:.0f} s "
+                  f"({r['particles']:,} particles)")
+
+
+def plot(results, folder: Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    for kind in ("weir", "orifice"):
+        rows = [r for r in results if r["kind"] == kind and r["verdict"] == "completed"]
+        if not rows:
+            continue
+        fig, ax = plt.subplots(figsize=(6, 4))
+        if kind == "weir":
+            hs = np.linspace(0.05, 0.15, 50)
+            ax.plot([rehbock_q(h) * 1e3 for h in hs], hs * 1e3, "k-", label="Rehbock")
+            for r in rows:
+                ax.plot(rehbock_q(r["target"]) * 1e3, (r["levels"]["pool"] - WEIR_P) * 1e3,
+                        "o" if r["method"] == "mdbc" else "s",
+                        label=f"{r['method']} dp {r['dp']:g}")
+            ax.set_ylabel("head over the crest h [mm]")
+        else:
+            dh = np.linspace(0.04, 0.14, 50)
+            ax.plot([orifice_q(d) * 1e3 for d in dh], dh * 1e3, "k-", label="Cd = 0.6")
+            for r in rows:
+                ax.plot(orifice_q(r["target"]) * 1e3,
+                        (r["levels"]["upstream"] - r["levels"]["downstream"]) * 1e3,
+                        "o" if r["method"] == "mdbc" else "s",
+                        label=f"{r['method']} dp {r['dp']:g}")
+            ax.set_ylabel("head difference dH [mm]")
+        ax.set_xlabel("discharge Q [l/s per metre]")
+        handles, labels = ax.get_legend_handles_labels()
+        seen = dict(zip(labels, handles))
+        ax.legend(seen.values(), seen.keys(), fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(folder / f"{kind}_2d.png", dpi=120)
+        plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", default="weir,orifice")
+    ap.add_argument("--dp", default="0.01")
+    ap.add_argument("--methods", default="dbc,mdbc")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--t-end", type=float, default=4.0)
+    ap.add_argument("--average", type=float, default=2.5)
+    ap.add_argument("--middle-only", action="store_true",
+                    help="only the middle discharge of each case (for a finer dp)")
+    ap.add_argument("--out", default="runs/hydraulics")
+    ap.add_argument("--plot", metavar="FOLDER")
+    args = ap.parse_args(argv)
+    targets = {"weir": WEIR_HEADS, "orifice": ORIFICE_DH}
+    if args.middle_only:
+        targets = {k: v[len(v) // 2:len(v) // 2 + 1] for k, v in targets.items()}
+    jobs = [(kind, target, float(dp), method, args.t_end, args.average, args.out)
+            for kind in args.cases.split(",") for dp in args.dp.split(",")
+            for method in args.methods.split(",") for target in targets[kind]]
+    # Largest first, so the pool's last job is a short one.
+    jobs.sort(key=lambda j: j[2])
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(run_one, jobs))
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    (Path(args.out) / "results.json").write_text(json.dumps(results, indent=2))
+    print_table(results)
+    if args.plot:
+        plot(results, Path(args.plot))
+
+
+if __name__ == "__main__":
+    main()
