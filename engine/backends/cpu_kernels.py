@@ -14,8 +14,8 @@ from numba import njit, prange
 
 from engine.backends.features import Features
 from engine.backends.interactions import (INLET, OK, OUTFLOW, REMOVE, TO_BUFFER, TO_FLUID,
-                                          Z_DEPTH, Z_NORMAL, KernelSet, compiled_physics,
-                                          particle_functions, specialise)
+                                          KernelSet, compiled_physics, particle_functions,
+                                          specialise)
 
 PHYSICS = {precision: compiled_physics(njit(cache=True), precision)
            for precision in ("float64", "float32")}
@@ -49,6 +49,7 @@ pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at =
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
 zone_transition_at = buffer_state_at = predict_buffer_at = correct_buffer_at = None
+make_inlet_particle_at = None
 
 
 @functools.lru_cache(maxsize=None)
@@ -191,13 +192,8 @@ def cpu_kernels(feat: Features) -> KernelSet:
                     j = nb + nfa + made
                     if j >= capacity:
                         return -1
-                    for d in range(DIM):
-                        col = d if d < DIM - 1 or DIM == 3 else 2
-                        pos[d, j] = pos[d, i] - zones[k, Z_DEPTH] * zones[k, Z_NORMAL + col]
-                        vel[d, j] = vel[d, i]
-                    rho[j] = rho[i]
-                    ids[j] = next_id + made
-                    kind[j] = k + 1
+                    make_inlet_particle_at(i, j, next_id + made, k, pos, vel, rho, ids, kind,
+                                           zones)
                     status[nfa + made] = OK
                     made += 1
         counts[0] += made

@@ -34,7 +34,7 @@ from numba import cuda, float64, int64
 
 from engine.backends.features import Features
 from engine.backends.interactions import (INLET, OK, OUTFLOW, REMOVE, TO_BUFFER, TO_FLUID,
-                                          Z_DEPTH, Z_NORMAL, KernelSet, compiled_physics,
+                                          KernelSet, compiled_physics,
                                           particle_functions, specialise)
 from engine.eos import tait_internal_energy as _tait_internal_energy
 from engine.neighbours import cell_key as _cell_key
@@ -56,57 +56,47 @@ pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at =
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
 zone_transition_at = buffer_state_at = predict_buffer_at = correct_buffer_at = None
-pass_zone = None
+make_inlet_particle_at = None
 
 
 def blocks(n: int) -> int:
     return max((n + THREADS - 1) // THREADS, 1)
 
 
-def pass_zone_in(dim: int):
-    """``pass_zone`` for ``dim`` dimensions (a compile-time constant of the closure)."""
-    DIM = dim
-
-    def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
-                  next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm):
-        """The open boundaries' pass of particle ``nb + ii`` after its corrector (as the CPU's
-        ``zone_transitions``): a removed one gets status OUTFLOW (``tally[TALLY_REMOVED]``
-        counts it), and an inlet particle that became fluid makes a new one in the next free
-        slot past the active ones (taken with an atomic in ``tally[TALLY_MADE]``; counted in
-        its cell here; ``tally[TALLY_FULL]`` when no slot is left). ``ledger`` adds (made,
-        removed, buffer to fluid, fluid to buffer, fluid removed)."""
-        i = nb + ii
-        action, z = zone_transition_at(i, pos, kind, zones, ztype)
-        if action == REMOVE:
-            status[ii] = OUTFLOW
-            cuda.atomic.add(tally, TALLY_REMOVED, 1.0)
-            cuda.atomic.add(ledger, 1, 1)
-            if kind[i] == 0:
-                cuda.atomic.add(ledger, 4, 1)
-        elif action == TO_BUFFER:
-            kind[i] = z + 1
-            cuda.atomic.add(ledger, 3, 1)
-        elif action == TO_FLUID:
-            kind[i] = 0
-            cuda.atomic.add(ledger, 2, 1)
-            if ztype[z] == INLET:
-                slot = int(cuda.atomic.add(tally, TALLY_MADE, 1.0))
-                j = nb + nfa + slot
-                if j >= capacity:
-                    cuda.atomic.max(tally, TALLY_FULL, 1.0)
-                    return
-                for d in range(DIM):
-                    col = d if d < DIM - 1 or DIM == 3 else 2
-                    pos[d, j] = pos[d, i] - zones[z, Z_DEPTH] * zones[z, Z_NORMAL + col]
-                    vel[d, j] = vel[d, i]
-                rho[j] = rho[i]
-                ids[j] = next_id + slot
-                kind[j] = z + 1
-                status[nfa + slot] = OK
-                cuda.atomic.add(ledger, 0, 1)
-                count_cell(pos, j, False, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx, ny, nz,
-                           ncells, keys, counts)
-    return pass_zone
+def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
+              next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm):
+    """The open boundaries' pass of particle ``nb + ii`` after its corrector (as the CPU's
+    ``zone_transitions``): a removed one gets status OUTFLOW (``tally[TALLY_REMOVED]``
+    counts it), and an inlet particle that became fluid makes a new one in the next free
+    slot past the active ones (taken with an atomic in ``tally[TALLY_MADE]``; counted in
+    its cell here; ``tally[TALLY_FULL]`` when no slot is left). ``ledger`` adds (made,
+    removed, buffer to fluid, fluid to buffer, fluid removed)."""
+    i = nb + ii
+    action, z = zone_transition_at(i, pos, kind, zones, ztype)
+    if action == REMOVE:
+        status[ii] = OUTFLOW
+        cuda.atomic.add(tally, TALLY_REMOVED, 1.0)
+        cuda.atomic.add(ledger, 1, 1)
+        if kind[i] == 0:
+            cuda.atomic.add(ledger, 4, 1)
+    elif action == TO_BUFFER:
+        kind[i] = z + 1
+        cuda.atomic.add(ledger, 3, 1)
+    elif action == TO_FLUID:
+        kind[i] = 0
+        cuda.atomic.add(ledger, 2, 1)
+        if ztype[z] == INLET:
+            slot = int(cuda.atomic.add(tally, TALLY_MADE, 1.0))
+            j = nb + nfa + slot
+            if j >= capacity:
+                cuda.atomic.max(tally, TALLY_FULL, 1.0)
+                return
+            make_inlet_particle_at(i, j, next_id + slot, z, pos, vel, rho, ids, kind,
+                                   zones)
+            status[nfa + slot] = OK
+            cuda.atomic.add(ledger, 0, 1)
+            count_cell(pos, j, False, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx, ny, nz,
+                       ncells, keys, counts)
 
 
 @functools.lru_cache(maxsize=None)
@@ -267,7 +257,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
 
     bodies = particle_functions(feat, PHYSICS[feat.precision], _device)
-    bodies["pass_zone"] = _device(specialise(pass_zone_in(DIM), bodies, feat.variant))
+    bodies["pass_zone"] = _device(specialise(pass_zone, bodies, feat.variant))
     kernels = {"pressures": pressures, "forces": forces, "permute_fluid": permute_fluid,
                "probe_points": probe_points, "sensors_now": sensors_now,
                "move_boundary": move_boundary, "predictor": predictor, "corrector": corrector}

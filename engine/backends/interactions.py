@@ -664,6 +664,17 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 vel_out[d, ii] = boundary_density(a00, b0, f_g, slope, cond, -ONE, ZERO,
                                                   -math.inf)
 
+    def make_inlet_particle_at(i, j, new_id, k, pos, vel, rho, ids, kind, zones):
+        """A new buffer particle of inlet ``k`` in slot ``j``, one buffer depth behind
+        particle ``i`` (which has just crossed the face), with its velocity and density."""
+        for d in range(DIM):
+            col = d if d < DIM - 1 or DIM == 3 else 2      # the zone table is in (x, y, z)
+            pos[d, j] = pos[d, i] - zones[k, Z_DEPTH] * zones[k, Z_NORMAL + col]
+            vel[d, j] = vel[d, i]
+        rho[j] = rho[i]
+        ids[j] = new_id
+        kind[j] = k + 1
+
     def predict_buffer_at(ii, pos, vel, rho, nb, half, pos_n, vel_n, rho_n):
         """Buffer particle ``nb + ii`` over the predictor's half step: carried by its velocity,
         which the open boundary sets, as it sets its density."""
@@ -762,6 +773,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "move_boundary_at": build(move_boundary_at),
         "zone_transition_at": build(zone_transition_at),
         "buffer_state_at": build(buffer_state_at),
+        "make_inlet_particle_at": build(make_inlet_particle_at),
         "predict_buffer_at": build(predict_buffer_at),
         "correct_buffer_at": build(correct_buffer_at),
         "sensor_at": build(sensor_at)}
