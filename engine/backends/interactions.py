@@ -357,18 +357,15 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     MOVING = feat.moving
     WALL_DIFF = feat.wall_diffusion
     SHIFT = feat.shifting
-    OPEN = feat.open_boundaries
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
         press[i] = tait_pressure(rho[i], REAL(prm.b_coef), REAL(prm.inv_rho0))
 
     def fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                        acc, drho, vrate, near, shift, kind):
+                        acc, drho, vrate, near, shift):
         """Eqs. 1 and 5 for fluid particle ``nb + ii``: its density rate, acceleration and
-        viscous time-step rate, summed over its boundary and fluid neighbours (with open
-        boundaries, no density diffusion to or from a buffer particle: its density is imposed,
-        not conserved, and diffusing into it takes mass from the fluid); with the
+        viscous time-step rate, summed over its boundary and fluid neighbours; with the
         no-penetration or inside-solid features, also its nearest boundary particle (or -1);
         with shifting, its concentration gradient and position divergence (Eq. 14, over
         boundary and fluid neighbours alike, so that a wall does not read as a surface)."""
@@ -444,7 +441,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                     rhoj = rho[j]
                     inv_rhoj = ONE / rhoj
                     dr += continuity_term(mass, vdotr, fac)
-                    if DIFF != 0 and not (OPEN and kind[j] != 0):
+                    if DIFF != 0:
                         ddr = rhoj - rhoi
                         if DIFF == 2:
                             x_h = -hyd_i * (gx * rx + gy * ry + gz * rz)
