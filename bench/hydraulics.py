@@ -141,6 +141,12 @@ def print_table(results):
                   f"({r['particles']:,} particles)")
 
 
+def _style(r) -> dict:
+    """One colour per method; squares at the presets' dp (0.01 m) and coarser, dots finer."""
+    return {"color": "C0" if r["method"] == "dbc" else "C3", "linestyle": "none",
+            "marker": "s" if r["dp"] >= 0.01 else "o", "label": f"{r['method']} dp {r['dp']:g}"}
+
+
 def plot(results, folder: Path):
     import matplotlib
     matplotlib.use("Agg")
@@ -155,8 +161,7 @@ def plot(results, folder: Path):
             ax.plot([rehbock_q(h) * 1e3 for h in hs], hs * 1e3, "k-", label="Rehbock")
             for r in rows:
                 ax.plot(rehbock_q(r["target"]) * 1e3, (r["levels"]["pool"] - WEIR_P) * 1e3,
-                        "o" if r["method"] == "mdbc" else "s",
-                        label=f"{r['method']} dp {r['dp']:g}")
+                        **_style(r))
             ax.set_ylabel("head over the crest h [mm]")
         else:
             dh = np.linspace(0.04, 0.14, 50)
@@ -164,8 +169,7 @@ def plot(results, folder: Path):
             for r in rows:
                 ax.plot(orifice_q(r["target"]) * 1e3,
                         (r["levels"]["upstream"] - r["levels"]["downstream"]) * 1e3,
-                        "o" if r["method"] == "mdbc" else "s",
-                        label=f"{r['method']} dp {r['dp']:g}")
+                        **_style(r))
             ax.set_ylabel("head difference dH [mm]")
         ax.set_xlabel("discharge Q [l/s per metre]")
         handles, labels = ax.get_legend_handles_labels()

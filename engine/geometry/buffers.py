@@ -45,3 +45,21 @@ def buffer_points(case: Case, regions) -> tuple[np.ndarray, np.ndarray]:
     if errors:
         raise CaseError(errors)
     return np.concatenate(pts), np.concatenate(zone)
+
+
+def outside_buffers(case: Case, pts: np.ndarray) -> np.ndarray:
+    """True for the points not in any zone's buffer (behind its face, within its sides): the
+    fluid fill keeps only those (the buffer particles stand there; the wall packing can push
+    fluid points through a face)."""
+    keep = np.ones(len(pts), bool)
+    if case.open_boundaries is None or not len(pts):
+        return keep
+    dim = case.dimension
+    p3 = np.column_stack([pts[:, 0], np.zeros(len(pts)), pts[:, 1]]) if dim == 2 else pts
+    for z in case.open_boundaries.zones:
+        o, n, e1, e2, (l1, l2) = z.frame(dim)
+        d = p3 - o
+        s, a, b = d @ n, d @ e1, d @ e2
+        inside = (s < 0) & (a >= 0) & (a < l1) & ((b >= 0) & (b < l2) if dim == 3 else True)
+        keep &= ~inside
+    return keep

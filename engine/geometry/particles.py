@@ -10,10 +10,10 @@ from scipy.spatial import cKDTree
 from engine.case import (Case, CaseError, MeshShape, PolygonShape, TankShape, shape_bounds,
                          tank_outer_bounds)
 from engine.case.open_boundaries import default_headroom
-from engine.geometry.buffers import buffer_points
+from engine.geometry.buffers import buffer_points, outside_buffers
 from engine.geometry.density import BOUNDARY, FLUID, initial_density
 from engine.geometry.facets import Facets, wetted_facets
-from engine.geometry.fluid import fluid_fill
+from engine.geometry.fluid import FluidFill, fluid_fill
 from engine.geometry.layers import boundary_points
 from engine.geometry.meshes import mesh_warnings, shape_mesh
 from engine.geometry.normals import interface_points, mdbc_normals
@@ -117,7 +117,8 @@ def count_particles(case: Case, max_particles: int | None = None) -> dict:
     """Counts without packing; raises CaseError above ``max_particles``."""
     _check_estimate(case, max_particles)
     regions, facets, bpos, owner, iface, layer = _solids(case)
-    fluid = fluid_fill(case, regions, facets, bpos, iface, layer, fit=False)
+    fluid = without_buffers(case, fluid_fill(case, regions, facets, bpos, iface, layer,
+                                             fit=False))
     buffer = buffer_points(case, regions)[0]
     total = len(bpos) + len(fluid.position) + len(buffer)
     _check_counts(case, total, fluid.counts, max_particles)
@@ -136,7 +137,7 @@ def build_particles(case: Case, max_particles: int | None = None,
     _check_estimate(case, max_particles)
     dim, dp = case.dimension, case.dp
     regions, facets, bpos, solid_of, iface, layer = _solids(case)
-    fluid = fluid_fill(case, regions, facets, bpos, iface, layer)
+    fluid = without_buffers(case, fluid_fill(case, regions, facets, bpos, iface, layer))
     buffer, zone = buffer_points(case, regions)
     surface = np.concatenate([fluid.surface, _buffer_surface(case, fluid, buffer, zone)])
     fpos = np.concatenate([fluid.position, buffer])
@@ -160,6 +161,15 @@ def build_particles(case: Case, max_particles: int | None = None,
                    "fluid_regions": fluid.counts, "buffer": len(buffer),
                    "headroom": default_headroom(case)}
     return pset
+
+
+def without_buffers(case, fluid: FluidFill) -> FluidFill:
+    """The fluid fill without the points in a buffer (``outside_buffers``)."""
+    keep = outside_buffers(case, fluid.position)
+    if keep.all():
+        return fluid
+    return FluidFill(fluid.position[keep], fluid.region[keep], fluid.surface[keep],
+                     len(fluid.counts))
 
 
 def _buffer_surface(case, fluid, buffer, zone) -> np.ndarray:

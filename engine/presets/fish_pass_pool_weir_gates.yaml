@@ -17,7 +17,7 @@
 #   229,000 particles in all at dp = 0.01 m, near the paper's 207,784 (its walls are thinner);
 # - gates in the bottom corner at y = 0 and weirs in the top corner at y = 0.25 m in walls 1
 #   and 3, the other way round in wall 2 (alternating, as the paper);
-# - inlet 0.1 x 0.1 m in the bed at the centre of the upstream pool, outlet the same at the
+# - inlet 0.1 x 0.09 m in the bed at the centre of the upstream pool, outlet the same at the
 #   centre of pool 3, both with the flow rate imposed (the paper's set-up: levels of Table 1
 #   first, the flow rate kept at inlet and outlet);
 # - initial levels: Table 1's, measured from the base of weir 3, in the channel frame at each
@@ -77,26 +77,26 @@ geometry:
   - type: box
     name: bed 1a
     min: [0.28, 0.0, -0.03]
-    max: [0.38, 0.075, 0.0]
+    max: [0.38, 0.08, 0.0]
   - type: box
     name: bed 1b
-    min: [0.28, 0.175, -0.03]
+    min: [0.28, 0.17, -0.03]
     max: [0.38, 0.25, 0.0]
   - type: box
     name: bed 2
     min: [0.38, 0.0, -0.03]
-    max: [2.275, 0.25, 0.0]
+    max: [2.27, 0.25, 0.0]
   - type: box
     name: bed 3a
-    min: [2.275, 0.0, -0.03]
-    max: [2.375, 0.075, 0.0]
+    min: [2.27, 0.0, -0.03]
+    max: [2.37, 0.08, 0.0]
   - type: box
     name: bed 3b
-    min: [2.275, 0.175, -0.03]
-    max: [2.375, 0.25, 0.0]
+    min: [2.27, 0.17, -0.03]
+    max: [2.37, 0.25, 0.0]
   - type: box
     name: bed 4
-    min: [2.375, 0.0, -0.03]
+    min: [2.37, 0.0, -0.03]
     max: [2.64, 0.25, 0.0]
   - type: box
     name: wall 1 above the gate
@@ -130,18 +130,18 @@ open_boundaries:
   - name: inlet
     type: inlet
     points:
-    - [0.28, 0.075, 0.0]
-    - [0.38, 0.075, 0.0]
-    - [0.28, 0.175, 0.0]
+    - [0.28, 0.08, 0.0]
+    - [0.38, 0.08, 0.0]
+    - [0.28, 0.17, 0.0]
     normal: [0.0, 0.0, 1.0]
     flow_rate: 2.45
     flow_rate_units: l/s
   - name: outlet
     type: outlet
     points:
-    - [2.275, 0.075, 0.0]
-    - [2.375, 0.075, 0.0]
-    - [2.275, 0.175, 0.0]
+    - [2.27, 0.08, 0.0]
+    - [2.37, 0.08, 0.0]
+    - [2.27, 0.17, 0.0]
     normal: [0.0, 0.0, 1.0]
     flow_rate: 2.45
     flow_rate_units: l/s
