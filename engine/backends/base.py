@@ -16,8 +16,8 @@ import numpy as np
 
 from engine.backends.features import Features, make_params
 from engine.motion import SolidMotions, carried
-from engine.open_boundaries import OpenBoundaryZones
 from engine.neighbours import compute_keys, counting_sort, make_grid, permute, permute_rows
+from engine.open_boundaries import OpenBoundaryZones
 from engine.timestep import variable_dt
 
 
@@ -46,6 +46,8 @@ class Backend:
     sensor_acc = None
     # DBC sensors on moving solids: their sample points at the reference pose, and their solids.
     sensor_ref = sensor_solid = None
+    # Open boundaries: particles the last zones' pass removed, still among the active ones.
+    removed_now = 0
 
     def __init__(self, case, particles, features: Features):
         self.case, self.particles, self.features = case, particles, features
@@ -123,8 +125,9 @@ class Backend:
         ones now (the next step's sort would do it; frames, checkpoints and the ledger must not
         see them). The fluid's order does not change otherwise: the sort is stable and nothing
         has moved since, so the next step's sort finds it sorted."""
-        if self.zones is not None:
+        if self.removed_now:
             self.sort_fluid()
+            self.removed_now = 0
 
     def wall_from_fluid(self):
         """mDBC: every wall particle's density from the fluid now. A step gives it only to the

@@ -147,9 +147,11 @@ class CpuBackend(Backend):
         """Particles between fluid and buffers, in and out (see ``zone_transitions``): how many
         inlets made, or -1 when the storage is full."""
         z = self.zones
+        removed = self.ob_counts[1]
         made = self.kernels.zone_transitions(self.pos, self.vel, self.rho, self.ids, self.kind,
                                              self.status, self.nb, self.nfa, self.n, z.table,
                                              z.types, self.next_id[0], self.ob_counts)
+        self.removed_now = int(self.ob_counts[1] - removed)
         if made > 0:
             self.nfa += int(made)
             self.next_id[0] += made

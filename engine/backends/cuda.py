@@ -103,6 +103,7 @@ class CudaBackend(Backend):
             self.buffer_vel = zeros((dim, nf), ft)
             self.zone_table = cuda.to_device(self.zones.table)
             self.zone_types = cuda.to_device(self.zones.types)
+            self.zone_speed = cuda.to_device(self.zones.speed)
             self.next_id_host = int(self.next_id.copy_to_host()[0])
         else:
             self.zone_table = cuda.to_device(np.zeros((1, Z_COLUMNS)))
@@ -238,7 +239,8 @@ class CudaBackend(Backend):
         flagged = int(t[3])
         # The zones' removals leave with the flagged at the next sort; new particles are
         # active (and counted in their cells) now.
-        self.pending_flagged = flagged + int(t[gk.TALLY_REMOVED])
+        self.removed_now = int(t[gk.TALLY_REMOVED])
+        self.pending_flagged = flagged + self.removed_now
         self.made = -1 if t[gk.TALLY_FULL] > 0 else int(t[gk.TALLY_MADE])
         if self.made > 0:
             self.nfa += self.made
@@ -248,10 +250,10 @@ class CudaBackend(Backend):
     # Open boundaries --------------------------------------------------------------------------
     def fill_buffers(self, speeds):
         g, nb, nfa = self.grid, self.nb, self.nfa
-        zspeed = self.cuda.to_device(speeds)
+        self.zone_speed.copy_to_device(speeds)
         self._go(self.kernels.buffer_state, nfa, self.pos, self.vel, self.rho, self.kind, nb,
-                 nfa, self.zone_table, self.zone_types, zspeed, self.fstart, g.nx, g.ny, g.nz,
-                 self.params, self.buffer_rho, self.buffer_vel)
+                 nfa, self.zone_table, self.zone_types, self.zone_speed, self.fstart, g.nx, g.ny,
+                 g.nz, self.params, self.buffer_rho, self.buffer_vel)
         self._go(self.kernels.buffer_write, nfa, self.rho, self.vel, self.press, self.kind, nb,
                  nfa, self.buffer_rho, self.buffer_vel, self.params)
 
