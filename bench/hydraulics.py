@@ -1,21 +1,31 @@
-"""Open boundaries against hydraulics: a sharp-crested weir (Rehbock) and a submerged orifice.
+"""Open boundaries against hydraulics: uniform channel flow, a sharp-crested weir (Rehbock) and
+a submerged orifice.
 
+- ``channel``: the ``open_channel_2d`` preset with its inflow ramped to 0.1 m/s over 2 s (a
+  sudden start rings the channel for longer than a run: docs/validation.md); over the last
+  ``--average`` seconds, the particles removed past the outlet against those made at the inlet
+  (the issue's 2 %) and the spread of the three gauges' levels (the issue's one dp).
 - ``weir``: the ``weir_2d`` preset at each discharge asked; the head over the crest, measured
   4.5 heads upstream, against the Rehbock weir equation Q = Cd (2/3) sqrt(2 g) h^1.5,
   Cd = 0.611 + 0.08 h/P. The error is that of the discharge the equation gives for the measured
   head (the issue's 10 %), beside that of the head.
-- ``orifice``: the ``orifice_2d`` preset at each discharge; the head difference across the
-  gate gives Cd = Q / (a sqrt(2 g dH)), against 0.6 (the issue's 15 %).
+- ``orifice``: the ``orifice_2d`` preset at each discharge (its tailwater set by a weir); the
+  head difference across the gate gives Cd = Q / (a sqrt(2 g dH)), against 0.6 (the issue's
+  15 %).
 
-Each run starts with its upstream pool at nine tenths of the expected head (so the steady state
+Each weir and orifice run starts with its upstream pool at nine tenths of the expected head (so the steady state
 is reached, not started from) and the head is averaged over the last ``--average`` seconds;
 the drift over that window (first third against last third) says how steady it was. Runs go in
 ``--jobs`` processes of one thread each. Prints a table with the run time beside each error,
 and with ``--plot`` writes one PNG per case.
 
-    python bench/hydraulics.py [--cases weir,orifice] [--dp 0.01] [--methods dbc,mdbc]
-        [--jobs 2] [--t-end 4] [--average 2.5] [--middle-only] [--out runs/hydraulics]
+    python bench/hydraulics.py [--cases channel,weir,orifice] [--dp 0.01] [--methods dbc,mdbc]
+        [--jobs 2] [--t-end T] [--average A] [--middle-only] [--out runs/hydraulics]
         [--plot docs]
+    python bench/hydraulics.py --tabulate runs/a/results.json runs/b/results.json [--plot docs]
+
+Each finished run is added to ``OUT/results.json`` at once (a long series cut short keeps what
+it has); ``--tabulate`` prints the table and plots from such files without running anything.
 """
 
 from __future__ import annotations
@@ -24,7 +34,7 @@ import argparse
 import json
 import math
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -37,8 +47,9 @@ G = 9.81
 WEIR_P = 0.2            # crest height of weir_2d [m]
 WEIR_HEADS = (0.07, 0.1, 0.13)         # heads the discharges are chosen for [m]
 ORIFICE_A = 0.08        # opening of orifice_2d [m]
-ORIFICE_LEVEL = 0.3     # its outlet's level [m]
 ORIFICE_DH = (0.06, 0.12)
+CHANNEL_U = (0.1,)      # inflow speed of open_channel_2d [m/s]
+CHANNEL_LEVEL = 0.1     # its outlet's level [m]
 
 
 def rehbock_q(h: float, p: float = WEIR_P) -> float:
@@ -58,9 +69,13 @@ def orifice_q(dh: float, cd: float = 0.6) -> float:
 
 
 def _zones(base, flow):
-    inlet, outlet = (dict(z) for z in base["open_boundaries"]["zones"])
-    inlet["flow_rate"], inlet["flow_rate_units"] = flow * 1e3, "l/s"
-    return {"zones": [inlet, outlet]}
+    """The preset's zones with the discharge ``flow`` [m3/s per metre] wherever one imposes a
+    flow rate (the inlet)."""
+    zones = [dict(z) for z in base["open_boundaries"]["zones"]]
+    for z in zones:
+        if "flow_rate" in z:
+            z["flow_rate"], z["flow_rate_units"] = flow * 1e3, "l/s"
+    return {"zones": zones}
 
 
 def weir_case(head, dp, method, t_end):
@@ -75,25 +90,59 @@ def weir_case(head, dp, method, t_end):
 
 
 def orifice_case(dh, dp, method, t_end):
+    """The orifice at the discharge that gives ``dh`` with Cd = 0.6; its downstream pool starts
+    at nine tenths of the tailwater weir's head and its upstream pool nine tenths of ``dh``
+    above the steady tailwater."""
     from engine.presets import preset_dict
     base = preset_dict("orifice_2d")
+    q = orifice_q(dh)
+    tail = WEIR_P + rehbock_head(q)
     fluid = [dict(f) for f in base["geometry"]["fluid"]]
-    fluid[0]["max"] = [fluid[0]["max"][0], ORIFICE_LEVEL + 0.9 * dh]
+    fluid[0]["max"] = [fluid[0]["max"][0], tail + 0.9 * dh]
+    fluid[2]["max"] = [fluid[2]["max"][0], WEIR_P + 0.9 * (tail - WEIR_P)]
     return preset_case("orifice_2d", resolution={"dp": dp}, physics={"boundary": method},
-                       open_boundaries=_zones(base, orifice_q(dh)),
+                       open_boundaries=_zones(base, q),
                        geometry={"fluid": fluid, "solids": base["geometry"]["solids"]},
                        time={"end": t_end})
 
 
+def channel_case(speed, dp, method, t_end):
+    from engine.presets import preset_dict
+    inlet, outlet = preset_dict("open_channel_2d")["open_boundaries"]["zones"]
+    ramped = {**inlet, "velocity": {"time": [0.0, 2.0, 2.0 * t_end],
+                                    "value": [0.0, speed, speed]}}
+    return preset_case("open_channel_2d", resolution={"dp": dp}, physics={"boundary": method},
+                       open_boundaries={"zones": [ramped, outlet]}, time={"end": t_end})
+
+
+CASES = {"channel": channel_case, "weir": weir_case, "orifice": orifice_case}
+TIMES = {"channel": (14.0, 6.0), "weir": (4.0, 2.5), "orifice": (4.0, 2.5)}   # end, window [s]
+
+
+def _run(case, folder, t_end, average):
+    """The run, and for a channel the particles made and carried out over the last
+    ``average`` seconds (the run stops there once and resumes, to read the ledger)."""
+    from engine.run import Simulation
+    if case.name != "open_channel_2d":
+        sim = Simulation(case, folder, threads=1)
+        return sim, sim.run(), None
+    before = Simulation(case, folder, threads=1).run(t_end=t_end - average)
+    sim = Simulation.resume(folder, threads=1)
+    report = sim.run(t_end=t_end)
+    a, b = report.open_boundaries, before.open_boundaries
+    window = {"made": a["made"] - b["made"],
+              "out": (a["removed"] - a["fluid_removed"]) - (b["removed"] - b["fluid_removed"])}
+    report.wall_time_s += before.wall_time_s
+    return sim, report, window
+
+
 def run_one(job):
     """One run in its own process (one thread): the averaged gauge levels and the cost."""
-    from engine.run import Simulation
     kind, target, dp, method, t_end, average, out = job
-    case = (weir_case if kind == "weir" else orifice_case)(target, dp, method, t_end)
+    case = CASES[kind](target, dp, method, t_end)
     folder = Path(out) / f"{kind}_{target:g}_{method}_dp{dp:g}"
-    sim = Simulation(case, folder, threads=1)
-    report = sim.run()
-    levels, drift = {}, {}
+    sim, report, window = _run(case, folder, t_end, average)
+    levels, drift, series = {}, {}, {}
     for name, (t, v, *_) in sim.series.items():
         t, v = np.asarray(t), np.asarray(v, float)
         late = t >= t_end - average
@@ -101,11 +150,29 @@ def run_one(job):
         w = v[late]
         levels[name] = float(np.nanmean(w))
         drift[name] = float(np.nanmean(w[-third:]) - np.nanmean(w[:third]))
+        series[name] = [t.tolist(), v.tolist()]
     return {"kind": kind, "target": target, "dp": dp, "method": method,
             "verdict": report.verdict, "message": report.message, "levels": levels,
-            "drift": drift, "run_time_s": report.wall_time_s,
+            "drift": drift, "series": series, "window": window,
+            "average": average, "run_time_s": report.wall_time_s,
             "particles": report.n_fluid + report.n_boundary, "ledger": report.open_boundaries,
             "folder": str(folder)}
+
+
+def channel_row(r):
+    t, *gauges = _late(r)
+    spread = np.nanmax(gauges, axis=0) - np.nanmin(gauges, axis=0)
+    return {"out / in": r["window"]["out"] / r["window"]["made"],
+            "mean level - outlet's [mm]": (np.nanmean(gauges) - CHANNEL_LEVEL) * 1e3,
+            "largest spread [dp]": float(np.nanmax(spread)) / r["dp"]}
+
+
+def _late(r):
+    """Times and the three channel gauges' levels over the averaging window."""
+    t = np.asarray(r["series"]["h25"][0])
+    late = t >= t[-1] - r["average"] - 1e-9
+    return [t[late]] + [np.asarray(r["series"][g][1], float)[late]
+                        for g in ("h25", "h50", "h75")]
 
 
 def weir_row(r):
@@ -126,7 +193,8 @@ def orifice_row(r):
 
 
 def print_table(results):
-    for kind, row_of in (("weir", weir_row), ("orifice", orifice_row)):
+    for kind, row_of in (("channel", channel_row), ("weir", weir_row),
+                         ("orifice", orifice_row)):
         rows = [r for r in results if r["kind"] == kind]
         if not rows:
             continue
@@ -147,68 +215,103 @@ def _style(r) -> dict:
             "marker": "s" if r["dp"] >= 0.01 else "o", "label": f"{r['method']} dp {r['dp']:g}"}
 
 
+def _plot_channel(ax, rows):
+    for r in rows:
+        t, v = (np.asarray(x, float) for x in r["series"]["h50"])
+        ax.plot(t, v * 1e3, color=_style(r)["color"], lw=0.8,
+                ls="-" if r["dp"] >= 0.01 else "--", label=_style(r)["label"])
+    ax.axhline(CHANNEL_LEVEL * 1e3, color="k", lw=0.8, label="outlet's level")
+    t_end = max(r["series"]["h50"][0][-1] for r in rows)
+    ax.axvspan(t_end - rows[0]["average"], t_end, color="0.9", label="averaging window")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("level at mid-channel [mm]")
+
+
+def _plot_weir(ax, rows):
+    hs = np.linspace(0.05, 0.15, 50)
+    ax.plot([rehbock_q(h) * 1e3 for h in hs], hs * 1e3, "k-", label="Rehbock")
+    for r in rows:
+        ax.plot(rehbock_q(r["target"]) * 1e3, (r["levels"]["pool"] - WEIR_P) * 1e3, **_style(r))
+    ax.set_xlabel("discharge Q [l/s per metre]")
+    ax.set_ylabel("head over the crest h [mm]")
+
+
+def _plot_orifice(ax, rows):
+    dh = np.linspace(0.04, 0.14, 50)
+    ax.plot([orifice_q(d) * 1e3 for d in dh], dh * 1e3, "k-", label="Cd = 0.6")
+    for r in rows:
+        ax.plot(orifice_q(r["target"]) * 1e3,
+                (r["levels"]["upstream"] - r["levels"]["downstream"]) * 1e3, **_style(r))
+    ax.set_xlabel("discharge Q [l/s per metre]")
+    ax.set_ylabel("head difference dH [mm]")
+
+
 def plot(results, folder: Path):
+    """One PNG per case: ``open_channel_2d.png``, ``weir_2d.png``, ``orifice_2d.png``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    for kind in ("weir", "orifice"):
+    for kind, draw, name in (("channel", _plot_channel, "open_channel_2d"),
+                             ("weir", _plot_weir, "weir_2d"),
+                             ("orifice", _plot_orifice, "orifice_2d")):
         rows = [r for r in results if r["kind"] == kind and r["verdict"] == "completed"]
         if not rows:
             continue
         fig, ax = plt.subplots(figsize=(6, 4))
-        if kind == "weir":
-            hs = np.linspace(0.05, 0.15, 50)
-            ax.plot([rehbock_q(h) * 1e3 for h in hs], hs * 1e3, "k-", label="Rehbock")
-            for r in rows:
-                ax.plot(rehbock_q(r["target"]) * 1e3, (r["levels"]["pool"] - WEIR_P) * 1e3,
-                        **_style(r))
-            ax.set_ylabel("head over the crest h [mm]")
-        else:
-            dh = np.linspace(0.04, 0.14, 50)
-            ax.plot([orifice_q(d) * 1e3 for d in dh], dh * 1e3, "k-", label="Cd = 0.6")
-            for r in rows:
-                ax.plot(orifice_q(r["target"]) * 1e3,
-                        (r["levels"]["upstream"] - r["levels"]["downstream"]) * 1e3,
-                        **_style(r))
-            ax.set_ylabel("head difference dH [mm]")
-        ax.set_xlabel("discharge Q [l/s per metre]")
+        draw(ax, rows)
         handles, labels = ax.get_legend_handles_labels()
         seen = dict(zip(labels, handles))
         ax.legend(seen.values(), seen.keys(), fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-        fig.savefig(folder / f"{kind}_2d.png", dpi=120)
+        fig.savefig(folder / f"{name}.png", dpi=120)
         plt.close(fig)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", default="weir,orifice")
+    ap.add_argument("--cases", default="channel,weir,orifice")
     ap.add_argument("--dp", default="0.01")
     ap.add_argument("--methods", default="dbc,mdbc")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--t-end", type=float, default=4.0)
-    ap.add_argument("--average", type=float, default=2.5)
+    ap.add_argument("--t-end", type=float, help="end time [s]; default 14 for the channel, "
+                                                "4 for the others")
+    ap.add_argument("--average", type=float, help="averaging window [s] at the end; default "
+                                                  "6 for the channel, 2.5 for the others")
     ap.add_argument("--middle-only", action="store_true",
                     help="only the middle discharge of each case (for a finer dp)")
     ap.add_argument("--out", default="runs/hydraulics")
     ap.add_argument("--plot", metavar="FOLDER")
+    ap.add_argument("--tabulate", nargs="+", metavar="RESULTS_JSON",
+                    help="tabulate (and plot) earlier results instead of running")
     args = ap.parse_args(argv)
-    targets = {"weir": WEIR_HEADS, "orifice": ORIFICE_DH}
+    if args.tabulate:
+        results = [r for f in args.tabulate for r in json.loads(Path(f).read_text())]
+    else:
+        results = run_all(args)
+    print_table(results)
+    if args.plot:
+        plot(results, Path(args.plot))
+
+
+def run_all(args) -> list[dict]:
+    targets = {"channel": CHANNEL_U, "weir": WEIR_HEADS, "orifice": ORIFICE_DH}
     if args.middle_only:
         targets = {k: v[len(v) // 2:len(v) // 2 + 1] for k, v in targets.items()}
-    jobs = [(kind, target, float(dp), method, args.t_end, args.average, args.out)
+    jobs = [(kind, target, float(dp), method, args.t_end or TIMES[kind][0],
+             args.average or TIMES[kind][1], args.out)
             for kind in args.cases.split(",") for dp in args.dp.split(",")
             for method in args.methods.split(",") for target in targets[kind]]
     # Largest first, so the pool's last job is a short one.
     jobs.sort(key=lambda j: j[2])
+    saved = Path(args.out) / "results.json"
+    saved.parent.mkdir(parents=True, exist_ok=True)
+    results = []
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run_one, jobs))
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "results.json").write_text(json.dumps(results, indent=2))
-    print_table(results)
-    if args.plot:
-        plot(results, Path(args.plot))
+        for done in as_completed([pool.submit(run_one, job) for job in jobs]):
+            results.append(done.result())
+            saved.write_text(json.dumps(results, indent=2))
+    return results
 
 
 if __name__ == "__main__":
