@@ -8,6 +8,14 @@ predictor and corrector carry it at that velocity; after the corrector the zones
 between fluid and buffer, remove those that left and make new inlet particles in the free slots
 past the active ones (``zone_transition_at``). Storage is preallocated: ``headroom`` free slots
 (``engine.case.open_boundaries.default_headroom``); a run that needs more stops and says so.
+
+An outlet that imposes its outflow is a pump: its buffer particles are removed at its far side,
+so moving them at the imposed speed removes the imposed flow only while the buffer is full. The
+fluid follows a buffer through the pressure deficit of the gaps it leaves, which it needs to
+flow at all, so at the imposed speed the buffer stays thinner than full and takes less (85 % in
+a drain under a jet). The pump's buffer therefore moves at the imposed speed times its full
+count over its count now (at most ``PUMP_BOOST`` times): it removes the imposed flow whatever
+its fill, and its fill settles where the gaps draw that flow.
 """
 
 from __future__ import annotations
@@ -16,19 +24,24 @@ import math
 
 import numpy as np
 
-from engine.backends.interactions import (INLET, OUTLET, Z_COLUMNS, Z_CORNER, Z_DEPTH, Z_EDGE1,
+from engine.backends.interactions import (INLET, LEDGER_SIZE, OUTLET, Z_COLUMNS, Z_CORNER, Z_DEPTH, Z_EDGE1,
                                           Z_EDGE2, Z_IMPOSED, Z_LEN1, Z_LEN2, Z_LEVEL,
                                           Z_NORMAL)
 from engine.case.open_boundaries import buffer_layers, default_headroom
 
 # The ledger's entries, in the order the kernels count them.
 LEDGER = ("made", "removed", "buffer_to_fluid", "fluid_to_buffer", "fluid_removed")
+assert len(LEDGER) == LEDGER_SIZE
+# A pump's buffer moves at most this many times its imposed speed (a nearly empty one, above
+# which the water has run dry, would otherwise fling its last particles out).
+PUMP_BOOST = 4.0
 
 
 class OpenBoundaryZones:
     """The zones of a case as the kernels read them."""
 
-    def __init__(self, case):
+    def __init__(self, case, zone: np.ndarray):
+        """``zone``: each particle's zone at the start (0 fluid, k + 1 zone k's buffer)."""
         ob = case.open_boundaries
         self.case, self.zones_def = case, ob.zones
         dim = case.dimension
@@ -46,13 +59,27 @@ class OpenBoundaryZones:
             row[Z_IMPOSED] = float(z.imposed())
         self.speed = np.zeros(len(ob.zones))
         self.headroom = default_headroom(case)
+        self.full = ledger_start(zone, len(ob.zones))[LEDGER_SIZE:]
+        self.pumps = [k for k, z in enumerate(ob.zones) if z.type == "outlet" and z.imposed()]
 
-    def at(self, t: float) -> np.ndarray:
-        """The zones' imposed speeds through their faces at time ``t`` (0 where none is)."""
+    def at(self, t: float, counts=None) -> np.ndarray:
+        """The zones' speeds through their faces at time ``t`` (0 where none is imposed); a
+        pump's scaled by its buffer's full count over its count now (``counts``: the ledger
+        with the zones' counts, needed when there are pumps)."""
         dim = self.case.dimension
         for k, z in enumerate(self.zones_def):
             self.speed[k] = z.speed(dim, t)
+        for k in self.pumps:
+            held = max(int(counts[LEDGER_SIZE + k]), 1)
+            self.speed[k] *= min(self.full[k] / held, PUMP_BOOST)
         return self.speed
+
+
+def ledger_start(zone: np.ndarray, n_zones: int) -> np.ndarray:
+    """The open boundaries' counts at the start: the ledger at zero, then each zone's buffer
+    particles."""
+    held = np.bincount(np.asarray(zone, np.int64), minlength=n_zones + 1)[1:]
+    return np.concatenate([np.zeros(LEDGER_SIZE, np.int64), held]).astype(np.int64)
 
 
 def storage_full_message(capacity: int, headroom: int) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 from engine.backends.features import Features, make_params
 from engine.motion import SolidMotions, carried
 from engine.neighbours import compute_keys, counting_sort, make_grid, permute, permute_rows
-from engine.open_boundaries import OpenBoundaryZones
+from engine.open_boundaries import OpenBoundaryZones, ledger_start
 from engine.timestep import variable_dt
 
 
@@ -52,7 +52,8 @@ class Backend:
     def __init__(self, case, particles, features: Features):
         self.case, self.particles, self.features = case, particles, features
         self.dim = case.dimension
-        self.zones = OpenBoundaryZones(case) if features.open_boundaries else None
+        self.zones = OpenBoundaryZones(case, particles.zone) if features.open_boundaries \
+            else None
         headroom = self.zones.headroom if self.zones is not None else 0
         # Slots: boundary, then fluid (buffers included) and the headroom inlets fill.
         self.n = len(particles.position) + headroom
@@ -86,7 +87,8 @@ class Backend:
             self.sort_boundary()
         self.sort_fluid()
         if self.zones is not None:
-            self.fill_buffers(self.zones.at(t))
+            held = self.ledger_counts() if self.zones.pumps else None
+            self.fill_buffers(self.zones.at(t, held))
         if self.features.boundary == "mdbc":
             self.boundary_correction(everywhere=False)
         self.compute_forces()
@@ -175,7 +177,7 @@ class Backend:
         if self.zones is not None:
             a["kind"][:len(p.position)] = p.zone
             a["next_id"] = np.array([len(p.position)], np.int64)
-            a["ob_counts"] = np.zeros(5, np.int64)
+            a["ob_counts"] = ledger_start(p.zone, len(self.zones.zones_def))
         a["brow"] = np.zeros(nb, np.int64)
         a["brow"][a["ids"][:nb]] = np.arange(nb)
         return a

@@ -13,9 +13,9 @@ import math
 from numba import njit, prange
 
 from engine.backends.features import Features
-from engine.backends.interactions import (INLET, OK, OUTFLOW, REMOVE, TO_BUFFER, TO_FLUID,
-                                          KernelSet, compiled_physics, particle_functions,
-                                          specialise)
+from engine.backends.interactions import (INLET, LEDGER_SIZE, OK, OUTFLOW, REMOVE, TO_BUFFER,
+                                          TO_FLUID, KernelSet, compiled_physics,
+                                          particle_functions, specialise)
 
 PHYSICS = {precision: compiled_physics(njit(cache=True), precision)
            for precision in ("float64", "float32")}
@@ -170,7 +170,8 @@ def cpu_kernels(feat: Features) -> KernelSet:
         particles get status OUTFLOW and inlets make new buffer particles in the free slots
         after the active ones, with ids from ``next_id``. Returns how many it made, or -1 when
         the slots ran out (the step is then half done: the run must stop). ``counts`` adds
-        (made, removed, buffer to fluid, fluid to buffer, fluid removed)."""
+        (made, removed, buffer to fluid, fluid to buffer, fluid removed) and keeps each zone's
+        buffer particles from ``counts[LEDGER_SIZE]`` on."""
         made = 0
         for ii in range(nfa):
             if status[ii] != OK:
@@ -182,9 +183,12 @@ def cpu_kernels(feat: Features) -> KernelSet:
                 counts[1] += 1
                 if kind[i] == 0:
                     counts[4] += 1
+                else:
+                    counts[LEDGER_SIZE + k] -= 1
             elif action == TO_BUFFER:
                 kind[i] = k + 1
                 counts[3] += 1
+                counts[LEDGER_SIZE + k] += 1
             elif action == TO_FLUID:
                 kind[i] = 0
                 counts[2] += 1
@@ -196,6 +200,8 @@ def cpu_kernels(feat: Features) -> KernelSet:
                                            zones)
                     status[nfa + made] = OK
                     made += 1
+                else:
+                    counts[LEDGER_SIZE + k] -= 1
         counts[0] += made
         return made
 

@@ -108,7 +108,7 @@ class CudaBackend(Backend):
         else:
             self.zone_table = cuda.to_device(np.zeros((1, Z_COLUMNS)))
             self.zone_types = cuda.to_device(np.zeros(1, np.int64))
-            self.ob_counts = cuda.to_device(np.zeros(5, np.int64))
+            self.ob_counts = cuda.to_device(np.zeros(LEDGER_SIZE, np.int64))
             self.next_id_host = 0
         self.made = 0
 

@@ -33,8 +33,8 @@ import math
 from numba import cuda, float64, int64
 
 from engine.backends.features import Features
-from engine.backends.interactions import (INLET, OK, OUTFLOW, REMOVE, TO_BUFFER, TO_FLUID,
-                                          KernelSet, compiled_physics,
+from engine.backends.interactions import (INLET, LEDGER_SIZE, OK, OUTFLOW, REMOVE, TO_BUFFER,
+                                          TO_FLUID, KernelSet, compiled_physics,
                                           particle_functions, specialise)
 from engine.eos import tait_internal_energy as _tait_internal_energy
 from engine.neighbours import cell_key as _cell_key
@@ -70,7 +70,8 @@ def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, zt
     counts it), and an inlet particle that became fluid makes a new one in the next free
     slot past the active ones (taken with an atomic in ``tally[TALLY_MADE]``; counted in
     its cell here; ``tally[TALLY_FULL]`` when no slot is left). ``ledger`` adds (made,
-    removed, buffer to fluid, fluid to buffer, fluid removed)."""
+    removed, buffer to fluid, fluid to buffer, fluid removed) and keeps each zone's buffer
+    particles from ``ledger[LEDGER_SIZE]`` on."""
     i = nb + ii
     action, z = zone_transition_at(i, pos, kind, zones, ztype)
     if action == REMOVE:
@@ -79,24 +80,28 @@ def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, zt
         cuda.atomic.add(ledger, 1, 1)
         if kind[i] == 0:
             cuda.atomic.add(ledger, 4, 1)
+        else:
+            cuda.atomic.add(ledger, LEDGER_SIZE + z, -1)
     elif action == TO_BUFFER:
         kind[i] = z + 1
         cuda.atomic.add(ledger, 3, 1)
+        cuda.atomic.add(ledger, LEDGER_SIZE + z, 1)
     elif action == TO_FLUID:
         kind[i] = 0
         cuda.atomic.add(ledger, 2, 1)
-        if ztype[z] == INLET:
-            slot = int(cuda.atomic.add(tally, TALLY_MADE, 1.0))
-            j = nb + nfa + slot
-            if j >= capacity:
-                cuda.atomic.max(tally, TALLY_FULL, 1.0)
-                return
-            make_inlet_particle_at(i, j, next_id + slot, z, pos, vel, rho, ids, kind,
-                                   zones)
-            status[nfa + slot] = OK
-            cuda.atomic.add(ledger, 0, 1)
-            count_cell(pos, j, False, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx, ny, nz,
-                       ncells, keys, counts)
+        if ztype[z] != INLET:
+            cuda.atomic.add(ledger, LEDGER_SIZE + z, -1)
+            return
+        slot = int(cuda.atomic.add(tally, TALLY_MADE, 1.0))
+        j = nb + nfa + slot
+        if j >= capacity:
+            cuda.atomic.max(tally, TALLY_FULL, 1.0)
+            return
+        make_inlet_particle_at(i, j, next_id + slot, z, pos, vel, rho, ids, kind, zones)
+        status[nfa + slot] = OK
+        cuda.atomic.add(ledger, 0, 1)
+        count_cell(pos, j, False, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx, ny, nz, ncells,
+                   keys, counts)
 
 
 @functools.lru_cache(maxsize=None)

@@ -50,6 +50,9 @@ INLET, OUTLET = 1, 2
 Z_CORNER, Z_NORMAL, Z_EDGE1, Z_EDGE2, Z_LEN1, Z_LEN2, Z_DEPTH, Z_LEVEL = 0, 3, 6, 9, 12, 13, 14, 15
 Z_IMPOSED, Z_COLUMNS = 16, 17      # 1 where an outlet's speed is imposed
 STAY, REMOVE, TO_BUFFER, TO_FLUID = 0, 1, 2, 3
+# The open boundaries' counts: the ledger's five (engine.open_boundaries.LEDGER), then each
+# zone's buffer particles now.
+LEDGER_SIZE = 5
 
 PHYSICS = {
     "wendland_w": kernels.wendland_w, "wendland_grad_factor": kernels.wendland_grad_factor,

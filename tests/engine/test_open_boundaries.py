@@ -130,6 +130,28 @@ def test_uniform_channel_flow_carries_out_what_comes_in_at_a_flat_level(tmp_path
     assert (late.max(axis=0) - late.min(axis=0)).max() < dp
 
 
+
+@pytest.mark.parametrize("boundary", ["dbc", "mdbc"])
+def test_a_drain_that_imposes_its_outflow_takes_that_flow(tmp_path, boundary):
+    # A tank 0.4 m long and 0.2 m deep emptied through a drain in its bed that imposes
+    # 10 l/s per metre (0.1 m/s through 0.1 m): over 0.5-2 s it must take Q t / dp^2 = 150
+    # particles. Tolerance: one row of the drain (10 particles), which leaves the buffer's
+    # far side nearly at once. Moving the buffer at the imposed speed alone took 89 % (the
+    # fluid lags the buffer by the gaps that draw it in: engine/open_boundaries.py).
+    drain = {"name": "drain", "type": "outlet", "points": [[0.3, 0.0], [0.4, 0.0]],
+             "normal": [0.0, 1.0], "flow_rate": 10.0, "flow_rate_units": "l/s"}
+    walls = [{"type": "box", "name": "bed", "min": [-0.04, -0.04], "max": [0.3, 0.0]},
+             {"type": "box", "name": "left", "min": [-0.04, 0.0], "max": [0.0, 0.3]},
+             {"type": "box", "name": "right", "min": [0.4, -0.04], "max": [0.44, 0.3]}]
+    case = preset("open_channel_2d", physics={"boundary": boundary}, probes=[],
+                  open_boundaries={"zones": [drain]}, time={"end": 2.0},
+                  geometry={"fluid": [{"type": "box", "min": [0.0, 0.0], "max": [0.4, 0.2]}],
+                            "solids": walls})
+    before = Simulation(case, tmp_path).run(t_end=0.5).open_boundaries
+    after = Simulation.resume(tmp_path).run(t_end=2.0).open_boundaries
+    assert abs(after["removed"] - before["removed"] - 150) <= 10
+    assert after["fluid_removed"] == 0
+
 BAD = [
     ({"points": [[0.0, 0.3], [0.0, 0.4]]}, "zones[0].points", "does not touch the fluid"),
     ({"normal": [-1.0, 0.0]}, "zones[0].normal", "points out of the fluid"),
