@@ -1,15 +1,17 @@
-"""Fick particle shifting (Eqs. 13-14) against a brute-force evaluation of its definition."""
+"""Fick particle shifting (Eqs. 13-14) against a brute-force evaluation of its definition, and
+what it must not do: smear the free surface of still water."""
 
 from __future__ import annotations
 
+import h5py
 import numpy as np
 import pytest
 
 from engine.backends.features import Features
-from engine.geometry import build_particles
+from engine.geometry import FLUID, build_particles
 from engine.kernels import wendland_grad_coef
-from engine.run import make_backend
-from tests.engine.cases import free_block
+from engine.run import Simulation, make_backend
+from tests.engine.cases import free_block, tank_2d
 
 DT = 2e-4
 VELOCITY = (0.3, -0.2)
@@ -98,3 +100,34 @@ def test_shifting_evens_out_a_jittered_block():
         nearest = d.min(axis=1)
         spread[scheme] = nearest.std() / nearest.mean()
     assert spread["fick"] < 0.8 * spread["none"], spread
+
+
+def _surface_heights(case, folder):
+    """Ids and heights, at the start and after the run, of the top layer's particles over
+    the tank's middle half (away from the side walls' corners)."""
+    Simulation(case, folder).run()
+    with h5py.File(folder / "result.h5") as f:
+        first, last = (f["frames"][k] for k in (sorted(f["frames"])[0], sorted(f["frames"])[-1]))
+        fluid = first["kind"][...] == FLUID
+        ids, pos = first["id"][...][fluid], first["position"][...][fluid]
+        top = (pos[:, 1] > pos[:, 1].max() - 0.5 * case.dp) & (np.abs(pos[:, 0] - 0.3) < 0.15)
+        later = dict(zip(last["id"][...], last["position"][...][:, 1]))
+        return pos[top, 1], np.array([later[i] for i in ids[top]])
+
+
+@pytest.mark.parametrize("boundary", ["dbc", "mdbc"])
+def test_shifting_does_not_smear_the_free_surface_of_still_water(tmp_path, boundary):
+    # Still water 0.3 m deep at dp = 0.02 m for 1 s, with and without shifting. The issue's
+    # measure: the surface particles' heights change by less than 0.1 dp. Shifting is off at
+    # the surface (div r below TFS), so what it adds is what reaches the surface from below:
+    # measured 0.013 dp. The water itself settles a little (the surface moved 0.03 dp with
+    # DBC and 0.11 dp with mDBC without shifting), so the 0.1 dp bound holds the difference
+    # shifting makes, and with DBC the change itself. With the surface rule off (TFS near 0)
+    # the DBC surface rose 0.73 dp.
+    z = {s: _surface_heights(tank_2d(dp=0.02, boundary=boundary, shifting={"scheme": s}),
+                             tmp_path / s) for s in ("none", "fick")}
+    start, fick = z["fick"]
+    assert len(start) >= 10
+    assert np.abs(fick - z["none"][1]).max() < 0.1 * 0.02
+    if boundary == "dbc":
+        assert np.abs(fick - start).max() < 0.1 * 0.02
