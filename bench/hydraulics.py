@@ -227,23 +227,29 @@ def _plot_channel(ax, rows):
     ax.set_ylabel("level at mid-channel [mm]")
 
 
-def _plot_weir(ax, rows):
-    hs = np.linspace(0.05, 0.15, 50)
-    ax.plot([rehbock_q(h) * 1e3 for h in hs], hs * 1e3, "k-", label="Rehbock")
+def _plot_law(ax, rows, law, span, label, measured, ylabel, band):
+    """A discharge law ``law(x)`` over ``span`` of x with the target's band of ``band`` in Q,
+    and each run's measured x at the discharge it ran."""
+    xs = np.linspace(*span, 50)
+    q = np.array([law(x) for x in xs]) * 1e3
+    ax.fill_betweenx(xs * 1e3, q * (1 - band), q * (1 + band), color="0.9",
+                     label=f"Q within {band:.0%}")
+    ax.plot(q, xs * 1e3, "k-", label=label)
     for r in rows:
-        ax.plot(rehbock_q(r["target"]) * 1e3, (r["levels"]["pool"] - WEIR_P) * 1e3, **_style(r))
+        ax.plot(law(r["target"]) * 1e3, measured(r) * 1e3, **_style(r))
     ax.set_xlabel("discharge Q [l/s per metre]")
-    ax.set_ylabel("head over the crest h [mm]")
+    ax.set_ylabel(ylabel)
+
+
+def _plot_weir(ax, rows):
+    _plot_law(ax, rows, rehbock_q, (0.05, 0.15), "Rehbock",
+              lambda r: r["levels"]["pool"] - WEIR_P, "head over the crest h [mm]", 0.10)
 
 
 def _plot_orifice(ax, rows):
-    dh = np.linspace(0.04, 0.14, 50)
-    ax.plot([orifice_q(d) * 1e3 for d in dh], dh * 1e3, "k-", label="Cd = 0.6")
-    for r in rows:
-        ax.plot(orifice_q(r["target"]) * 1e3,
-                (r["levels"]["upstream"] - r["levels"]["downstream"]) * 1e3, **_style(r))
-    ax.set_xlabel("discharge Q [l/s per metre]")
-    ax.set_ylabel("head difference dH [mm]")
+    _plot_law(ax, rows, orifice_q, (0.04, 0.14), "Cd = 0.6",
+              lambda r: r["levels"]["upstream"] - r["levels"]["downstream"],
+              "head difference dH [mm]", 0.15)
 
 
 def plot(results, folder: Path):
