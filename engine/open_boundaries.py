@@ -12,8 +12,8 @@ past the active ones (``zone_transition_at``). Storage is preallocated: ``headro
 An outlet that imposes its outflow is a pump: its buffer particles are removed at its far side,
 so moving them at the imposed speed removes the imposed flow only while the buffer is full. The
 fluid follows a buffer through the pressure deficit of the gaps it leaves, which it needs to
-flow at all, so at the imposed speed the buffer stays thinner than full and takes less (85 % in
-a drain under a jet). The pump's buffer therefore moves at the imposed speed times its full
+flow at all, so at the imposed speed the buffer stays thinner than full and takes less (89 % of
+the flow in a tank's drain and in a drain under a jet). The pump's buffer therefore moves at the imposed speed times its full
 count over its count now (at most ``PUMP_BOOST`` times): it removes the imposed flow whatever
 its fill, and its fill settles where the gaps draw that flow.
 """
