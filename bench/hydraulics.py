@@ -68,6 +68,10 @@ def orifice_q(dh: float, cd: float = 0.6) -> float:
     return cd * ORIFICE_A * math.sqrt(2 * G * dh)
 
 
+def orifice_dh(q: float, cd: float = 0.6) -> float:
+    return (q / (cd * ORIFICE_A)) ** 2 / (2 * G)
+
+
 def _zones(base, flow):
     """The preset's zones with the discharge ``flow`` [m3/s per metre] wherever one imposes a
     flow rate (the inlet)."""
@@ -154,7 +158,7 @@ def run_one(job):
     return {"kind": kind, "target": target, "dp": dp, "method": method,
             "verdict": report.verdict, "message": report.message, "levels": levels,
             "drift": drift, "series": series, "window": window,
-            "average": average, "run_time_s": report.wall_time_s,
+            "t_end": t_end, "average": average, "run_time_s": report.wall_time_s,
             "particles": report.n_fluid + report.n_boundary, "ledger": report.open_boundaries,
             "folder": str(folder)}
 
@@ -175,8 +179,17 @@ def _late(r):
                         for g in ("h25", "h50", "h75")]
 
 
+def delivered(r) -> float:
+    """The discharge the inlet delivered [m3/s per metre]: the particles it made over the run
+    (dp^2 each). The flow rate asked for goes through the part of the inlet's face whole
+    spacings cover; runs made before that rule had a face of 28 spacings in 0.2 m at
+    dp = 0.007 m, and 2 % less."""
+    t_end = r.get("t_end", TIMES[r["kind"]][0])      # results saved before t_end was
+    return r["ledger"]["made"] * r["dp"] ** 2 / t_end
+
+
 def weir_row(r):
-    q = rehbock_q(r["target"])
+    q = delivered(r)
     h = r["levels"]["pool"] - WEIR_P
     return {"Q [l/s/m]": q * 1e3, "h Rehbock [mm]": rehbock_head(q) * 1e3, "h SPH [mm]": h * 1e3,
             "head error": h / rehbock_head(q) - 1, "Q error": rehbock_q(h) / q - 1,
@@ -184,10 +197,10 @@ def weir_row(r):
 
 
 def orifice_row(r):
-    q = orifice_q(r["target"])
+    q = delivered(r)
     dh = r["levels"]["upstream"] - r["levels"]["downstream"]
     cd = q / (ORIFICE_A * math.sqrt(2 * G * max(dh, 1e-12)))
-    return {"Q [l/s/m]": q * 1e3, "dH theory [mm]": r["target"] * 1e3, "dH SPH [mm]": dh * 1e3,
+    return {"Q [l/s/m]": q * 1e3, "dH theory [mm]": orifice_dh(q) * 1e3, "dH SPH [mm]": dh * 1e3,
             "Cd SPH": cd, "Cd error": cd / 0.6 - 1,
             "drift [mm]": (r["drift"]["upstream"] - r["drift"]["downstream"]) * 1e3}
 
@@ -229,14 +242,14 @@ def _plot_channel(ax, rows):
 
 def _plot_law(ax, rows, law, span, label, measured, ylabel, band):
     """A discharge law ``law(x)`` over ``span`` of x with the target's band of ``band`` in Q,
-    and each run's measured x at the discharge it ran."""
+    and each run's measured x at the discharge it delivered."""
     xs = np.linspace(*span, 50)
     q = np.array([law(x) for x in xs]) * 1e3
     ax.fill_betweenx(xs * 1e3, q * (1 - band), q * (1 + band), color="0.9",
                      label=f"Q within {band:.0%}")
     ax.plot(q, xs * 1e3, "k-", label=label)
     for r in rows:
-        ax.plot(law(r["target"]) * 1e3, measured(r) * 1e3, **_style(r))
+        ax.plot(delivered(r) * 1e3, measured(r) * 1e3, **_style(r))
     ax.set_xlabel("discharge Q [l/s per metre]")
     ax.set_ylabel(ylabel)
 

@@ -68,7 +68,7 @@ class OpenBoundaryZones:
         with the zones' counts, needed when there are pumps)."""
         dim = self.case.dimension
         for k, z in enumerate(self.zones_def):
-            self.speed[k] = z.speed(dim, t)
+            self.speed[k] = z.speed(dim, self.case.dp, t)
         for k in self.pumps:
             held = max(int(counts[LEDGER_SIZE + k]), 1)
             self.speed[k] *= min(self.full[k] / held, PUMP_BOOST)

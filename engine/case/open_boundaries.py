@@ -23,6 +23,8 @@ if TYPE_CHECKING:
     from engine.case.model import Case
 
 FLOW_UNITS = {"m3/s": 1.0, "l/s": 1e-3}
+# A face edge holds n spacings dp when it is n dp long to within this fraction of dp.
+FIT_TOL = 1e-6
 
 
 class OpenZone(StrictModel):
@@ -43,7 +45,8 @@ class OpenZone(StrictModel):
     flow_rate: float | None = Field(
         None, gt=0, description="Instead of velocity: volume flow rate through the face, in "
                                 "flow_rate_units (per metre of width in 2D); the speed is "
-                                "flow_rate / area.")
+                                "flow_rate over the part of the face that whole particle "
+                                "spacings cover.")
     flow_rate_units: Literal["m3/s", "l/s"] = Field("m3/s", description="Default m3/s.")
     level: float | None = Field(
         None, description="Outlet: water level [m] imposed through a hydrostatic density in the "
@@ -65,22 +68,39 @@ class OpenZone(StrictModel):
         _, _, e1, e2, (l1, l2) = self.frame(dim)
         return l1 * l2 * float(np.linalg.norm(np.cross(e1, e2)))
 
+    def rows(self, dim: int, dp: float) -> tuple[int, int]:
+        """Buffer particles across the face along each edge: the whole spacings dp it holds
+        (one along the second edge in 2D)."""
+        _, _, _, _, (l1, l2) = self.frame(dim)
+        n1 = int(np.floor(l1 / dp + FIT_TOL))
+        return n1, (int(np.floor(l2 / dp + FIT_TOL)) if dim == 3 else 1)
+
+    def lattice_area(self, dim: int, dp: float) -> float:
+        """The part of the face its buffer's particles cover (whole spacings along each edge):
+        the area a flow rate goes through, so that the particles made carry exactly it."""
+        n1, n2 = self.rows(dim, dp)
+        _, _, e1, e2, (l1, l2) = self.frame(dim)
+        across = n2 * dp if dim == 3 else 1.0
+        return n1 * dp * across * float(np.linalg.norm(np.cross(e1, e2)))
+
     def imposed(self) -> bool:
         return self.velocity is not None or self.flow_rate is not None
 
-    def speed(self, dim: int, t: float) -> float:
-        """Imposed speed through the face at time ``t`` [m/s] (0 where none is)."""
+    def speed(self, dim: int, dp: float, t: float) -> float:
+        """Imposed speed through the face at time ``t`` [m/s] (0 where none is); a flow rate
+        through the face's lattice area."""
         if self.flow_rate is not None:
-            return self.flow_rate * FLOW_UNITS[self.flow_rate_units] / self.area(dim)
+            return self.flow_rate * FLOW_UNITS[self.flow_rate_units] \
+                / self.lattice_area(dim, dp)
         if isinstance(self.velocity, Series):
             return float(np.interp(t, self.velocity.time, self.velocity.value)) \
                 * self.velocity.scale
         return float(self.velocity or 0.0)
 
-    def peak_speed(self, dim: int) -> float:
+    def peak_speed(self, dim: int, dp: float) -> float:
         if isinstance(self.velocity, Series):
             return max(abs(v) for v in self.velocity.value) * abs(self.velocity.scale)
-        return abs(self.speed(dim, 0.0))
+        return abs(self.speed(dim, dp, 0.0))
 
 
 class OpenBoundaries(StrictModel):
@@ -123,9 +143,10 @@ def default_headroom(case: Case) -> int:
     if ob.headroom is not None:
         return ob.headroom
     dim, dp = case.dimension, case.dp
-    volume = sum(z.peak_speed(dim) * z.area(dim) for z in ob.zones if z.type == "inlet") \
+    inlets = [z for z in ob.zones if z.type == "inlet"]
+    volume = sum(z.peak_speed(dim, dp) * z.lattice_area(dim, dp) for z in inlets) \
         * case.time.end
-    buffers = sum(z.area(dim) * buffer_layers(case) * dp for z in ob.zones if z.type == "inlet")
+    buffers = sum(z.lattice_area(dim, dp) * buffer_layers(case) * dp for z in inlets)
     return int(math.ceil(1.1 * volume / dp ** dim + buffers / dp ** dim))
 
 
@@ -139,7 +160,8 @@ def zone_errors(case: Case, err) -> list:
     errors = []
     for k, zone in enumerate(ob.zones):
         loc = ("open_boundaries", "zones", k)
-        shape = _zone_shape_errors(zone, dim, loc, err)
+        shape = (_zone_shape_errors(zone, dim, loc, err)
+                 or _zone_size_errors(zone, case, loc, err))
         errors.extend(shape or _zone_kind_errors(zone, dim, loc, err))
     names = [z.name for z in ob.zones]
     for k, name in enumerate(names):
@@ -192,6 +214,15 @@ def _zone_shape_errors(zone, dim, loc, err):
         if abs(float(n @ e)) > 1e-6 * np.linalg.norm(e):
             return [err(loc + ("normal",), "must be perpendicular to the face (the zone's "
                                            "points)", zone.normal)]
+    return []
+
+
+def _zone_size_errors(zone, case, loc, err):
+    if min(zone.rows(case.dimension, case.dp)) == 0:
+        return [err(loc + ("points",), f"make a face shorter than one particle spacing "
+                                       f"(dp = {case.dp:g} m) along an edge: its buffer would "
+                                       "hold no particle; make it at least dp wide",
+                    zone.points)]
     return []
 
 

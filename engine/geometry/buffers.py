@@ -14,9 +14,10 @@ def zone_points(case: Case, zone) -> np.ndarray:
     """Buffer points of one zone: cell centres of the face at spacing dp, repeated in layers
     (k + 1/2) dp behind it, in the case's axes."""
     dim, dp = case.dimension, case.dp
-    o, n, e1, e2, (l1, l2) = zone.frame(dim)
-    a = (np.arange(int(np.floor(l1 / dp + TOL))) + 0.5) * dp
-    b = (np.arange(int(np.floor(l2 / dp + TOL))) + 0.5) * dp if dim == 3 else np.zeros(1)
+    o, n, e1, e2, _ = zone.frame(dim)
+    n1, n2 = zone.rows(dim, dp)
+    a = (np.arange(n1) + 0.5) * dp
+    b = (np.arange(n2) + 0.5) * dp if dim == 3 else np.zeros(1)
     c = -(np.arange(buffer_layers(case)) + 0.5) * dp
     A, B, C = np.meshgrid(a, b, c, indexing="ij")
     pts = o + A.reshape(-1, 1) * e1 + B.reshape(-1, 1) * e2 + C.reshape(-1, 1) * n

@@ -152,6 +152,25 @@ def test_a_drain_that_imposes_its_outflow_takes_that_flow(tmp_path, boundary):
     assert abs(after["removed"] - before["removed"] - 150) <= 10
     assert after["fluid_removed"] == 0
 
+
+def test_a_flow_rate_through_a_face_of_no_whole_spacings_carries_that_flow(tmp_path):
+    # An inlet 0.05 m wide in a tank's bed at dp = 0.02 m holds two particles across (0.04 m);
+    # 5 l/s per metre over 2 s must make Q t / dp^2 = 25 particles, within one row (2). At the
+    # speed Q / 0.05 m it would make 20: the flow goes through the part of the face the
+    # particles cover.
+    inlet = {"name": "inlet", "type": "inlet", "points": [[0.1, 0.0], [0.15, 0.0]],
+             "normal": [0.0, 1.0], "flow_rate": 5.0, "flow_rate_units": "l/s"}
+    walls = [{"type": "box", "name": "bed", "min": [-0.08, -0.1], "max": [0.1, 0.0]},
+             {"type": "box", "name": "bed 2", "min": [0.15, -0.1], "max": [0.48, 0.0]},
+             {"type": "box", "name": "left", "min": [-0.08, 0.0], "max": [0.0, 0.4]},
+             {"type": "box", "name": "right", "min": [0.4, 0.0], "max": [0.48, 0.4]}]
+    case = preset("open_channel_2d", resolution={"dp": 0.02}, probes=[], time={"end": 2.0},
+                  open_boundaries={"zones": [inlet]},
+                  geometry={"fluid": [{"type": "box", "min": [0.0, 0.0], "max": [0.4, 0.2]}],
+                            "solids": walls})
+    made = Simulation(case, tmp_path).run().open_boundaries["made"]
+    assert abs(made - 25) <= 2
+
 BAD = [
     ({"points": [[0.0, 0.3], [0.0, 0.4]]}, "zones[0].points", "does not touch the fluid"),
     ({"normal": [-1.0, 0.0]}, "zones[0].normal", "points out of the fluid"),
@@ -162,6 +181,7 @@ BAD = [
     ({"level": 0.1}, "zones[0].level", "for outlets"),
     ({"velocity": -0.1}, "zones[0].velocity", "into the fluid"),
     ({"points": [[0.5, 0.0], [0.5, 0.1]]}, "zones[0].points", "goes on behind the face"),
+    ({"points": [[0.0, 0.0], [0.0, 0.005]]}, "zones[0].points", "shorter than one particle"),
 ]
 
 
