@@ -13,9 +13,9 @@ An outlet that imposes its outflow is a pump: its buffer particles are removed a
 so moving them at the imposed speed removes the imposed flow only while the buffer is full. The
 fluid follows a buffer through the pressure deficit of the gaps it leaves, which it needs to
 flow at all, so at the imposed speed the buffer stays thinner than full and takes less (89 % of
-the flow in a tank's drain and in a drain under a jet). The pump's buffer therefore moves at the imposed speed times its full
-count over its count now (at most ``PUMP_BOOST`` times): it removes the imposed flow whatever
-its fill, and its fill settles where the gaps draw that flow.
+the flow in a tank's drain and in a drain under a jet). The pump's buffer therefore moves at
+the imposed speed times its full count over its count now (at most ``PUMP_BOOST`` times): it
+removes the imposed flow whatever its fill, and its fill settles where the gaps draw that flow.
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ import math
 
 import numpy as np
 
-from engine.backends.interactions import (INLET, LEDGER_SIZE, OUTLET, Z_COLUMNS, Z_CORNER, Z_DEPTH, Z_EDGE1,
-                                          Z_EDGE2, Z_IMPOSED, Z_LEN1, Z_LEN2, Z_LEVEL,
-                                          Z_NORMAL)
+from engine.backends.interactions import (INLET, LEDGER_SIZE, OUTLET, Z_COLUMNS, Z_CORNER,
+                                          Z_DEPTH, Z_EDGE1, Z_EDGE2, Z_IMPOSED, Z_LEN1, Z_LEN2,
+                                          Z_LEVEL, Z_NORMAL)
 from engine.case.open_boundaries import buffer_layers, default_headroom
 
 # The ledger's entries, in the order the kernels count them.

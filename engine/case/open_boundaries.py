@@ -79,7 +79,7 @@ class OpenZone(StrictModel):
         """The part of the face its buffer's particles cover (whole spacings along each edge):
         the area a flow rate goes through, so that the particles made carry exactly it."""
         n1, n2 = self.rows(dim, dp)
-        _, _, e1, e2, (l1, l2) = self.frame(dim)
+        _, _, e1, e2, _ = self.frame(dim)
         across = n2 * dp if dim == 3 else 1.0
         return n1 * dp * across * float(np.linalg.norm(np.cross(e1, e2)))
 
