@@ -13,11 +13,11 @@ a submerged orifice.
   head difference across the gate gives Cd = Q / (a sqrt(2 g dH)), against 0.6 (the issue's
   15 %).
 
-Each weir and orifice run starts with its upstream pool at nine tenths of the expected head (so the steady state
-is reached, not started from) and the head is averaged over the last ``--average`` seconds;
-the drift over that window (first third against last third) says how steady it was. Runs go in
-``--jobs`` processes of one thread each. Prints a table with the run time beside each error,
-and with ``--plot`` writes one PNG per case.
+Each weir and orifice run starts with its upstream pool at nine tenths of the expected head (so
+the steady state is reached, not started from) and the head is averaged over the last
+``--average`` seconds; the drift over that window (first third against last third) says how
+steady it was. Runs go in ``--jobs`` processes of one thread each. Prints a table with the run
+time beside each error, and with ``--plot`` writes one PNG per case.
 
     python bench/hydraulics.py [--cases channel,weir,orifice] [--dp 0.01] [--methods dbc,mdbc]
         [--jobs 2] [--t-end T] [--average A] [--middle-only] [--out runs/hydraulics]
