@@ -23,9 +23,11 @@ time beside each error, and with ``--plot`` writes one PNG per case.
         [--jobs 2] [--t-end T] [--average A] [--middle-only] [--out runs/hydraulics]
         [--plot docs]
     python bench/hydraulics.py --tabulate runs/a/results.json runs/b/results.json [--plot docs]
+    python bench/hydraulics.py --extend runs/a/results.json --t-end 8 --out runs/a8
 
 Each finished run is added to ``OUT/results.json`` at once (a long series cut short keeps what
-it has); ``--tabulate`` prints the table and plots from such files without running anything.
+it has); ``--tabulate`` prints the table and plots from such files without running anything;
+``--extend`` continues their weir and orifice runs from their checkpoints to a later end.
 """
 
 from __future__ import annotations
@@ -146,6 +148,22 @@ def run_one(job):
     case = CASES[kind](target, dp, method, t_end)
     folder = Path(out) / f"{kind}_{target:g}_{method}_dp{dp:g}"
     sim, report, window = _run(case, folder, t_end, average)
+    return _summary(job, folder, sim, report, window, report.wall_time_s)
+
+
+def extend_one(job):
+    """A saved weir or orifice run continued from its checkpoint to a later end."""
+    from engine.run import Simulation
+    r, t_end, average = job
+    sim = Simulation.resume(r["folder"], threads=1)
+    report = sim.run(t_end=t_end)
+    key = (r["kind"], r["target"], r["dp"], r["method"], t_end, average, None)
+    return _summary(key, Path(r["folder"]), sim, report, None,
+                    r["run_time_s"] + report.wall_time_s)
+
+
+def _summary(job, folder, sim, report, window, run_time):
+    kind, target, dp, method, t_end, average, _ = job
     levels, drift, series = {}, {}, {}
     for name, (t, v, *_) in sim.series.items():
         t, v = np.asarray(t), np.asarray(v, float)
@@ -158,7 +176,7 @@ def run_one(job):
     return {"kind": kind, "target": target, "dp": dp, "method": method,
             "verdict": report.verdict, "message": report.message, "levels": levels,
             "drift": drift, "series": series, "window": window,
-            "t_end": t_end, "average": average, "run_time_s": report.wall_time_s,
+            "t_end": t_end, "average": average, "run_time_s": run_time,
             "particles": report.n_fluid + report.n_boundary, "ledger": report.open_boundaries,
             "folder": str(folder)}
 
@@ -303,14 +321,39 @@ def main(argv=None):
     ap.add_argument("--plot", metavar="FOLDER")
     ap.add_argument("--tabulate", nargs="+", metavar="RESULTS_JSON",
                     help="tabulate (and plot) earlier results instead of running")
+    ap.add_argument("--extend", nargs="+", metavar="RESULTS_JSON",
+                    help="continue the weir and orifice runs of these results from their "
+                         "checkpoints to --t-end (results to OUT/results.json)")
     args = ap.parse_args(argv)
     if args.tabulate:
         results = [r for f in args.tabulate for r in json.loads(Path(f).read_text())]
+    elif args.extend:
+        results = extend_all(args)
     else:
         results = run_all(args)
     print_table(results)
     if args.plot:
         plot(results, Path(args.plot))
+
+
+def extend_all(args) -> list[dict]:
+    saved = [r for f in args.extend for r in json.loads(Path(f).read_text())
+             if r["kind"] != "channel" and r["verdict"] == "completed"]
+    jobs = [(r, args.t_end or TIMES[r["kind"]][0], args.average or TIMES[r["kind"]][1])
+            for r in saved]
+    return _pool(extend_one, jobs, args)
+
+
+def _pool(fn, jobs, args) -> list[dict]:
+    """``fn`` over ``jobs`` in ``--jobs`` processes, each result saved as it comes."""
+    saved = Path(args.out) / "results.json"
+    saved.parent.mkdir(parents=True, exist_ok=True)
+    results = []
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for done in as_completed([pool.submit(fn, job) for job in jobs]):
+            results.append(done.result())
+            saved.write_text(json.dumps(results, indent=2))
+    return results
 
 
 def run_all(args) -> list[dict]:
@@ -323,14 +366,7 @@ def run_all(args) -> list[dict]:
             for method in args.methods.split(",") for target in targets[kind]]
     # Largest first, so the pool's last job is a short one.
     jobs.sort(key=lambda j: j[2])
-    saved = Path(args.out) / "results.json"
-    saved.parent.mkdir(parents=True, exist_ok=True)
-    results = []
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for done in as_completed([pool.submit(run_one, job) for job in jobs]):
-            results.append(done.result())
-            saved.write_text(json.dumps(results, indent=2))
-    return results
+    return _pool(run_one, jobs, args)
 
 
 if __name__ == "__main__":
