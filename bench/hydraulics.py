@@ -337,8 +337,10 @@ def main(argv=None):
 
 
 def extend_all(args) -> list[dict]:
+    targets = _targets(args)
     saved = [r for f in args.extend for r in json.loads(Path(f).read_text())
-             if r["kind"] != "channel" and r["verdict"] == "completed"]
+             if r["kind"] != "channel" and r["verdict"] == "completed"
+             and r["method"] in args.methods.split(",") and r["target"] in targets[r["kind"]]]
     jobs = [(r, args.t_end or TIMES[r["kind"]][0], args.average or TIMES[r["kind"]][1])
             for r in saved]
     return _pool(extend_one, jobs, args)
@@ -356,10 +358,15 @@ def _pool(fn, jobs, args) -> list[dict]:
     return results
 
 
-def run_all(args) -> list[dict]:
+def _targets(args) -> dict:
     targets = {"channel": CHANNEL_U, "weir": WEIR_HEADS, "orifice": ORIFICE_DH}
     if args.middle_only:
         targets = {k: v[len(v) // 2:len(v) // 2 + 1] for k, v in targets.items()}
+    return targets
+
+
+def run_all(args) -> list[dict]:
+    targets = _targets(args)
     jobs = [(kind, target, float(dp), method, args.t_end or TIMES[kind][0],
              args.average or TIMES[kind][1], args.out)
             for kind in args.cases.split(",") for dp in args.dp.split(",")
