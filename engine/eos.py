@@ -23,8 +23,9 @@ def tait_pressure(rho, b_coef, inv_rho0):
 
 
 def tait_density(pressure, b_coef, rho0):
-    """Inverse of Eq. 7: density for a pressure [kg/m^3] (set-up only, numpy)."""
-    return rho0 * np.power(1.0 + np.asarray(pressure) / b_coef, 1.0 / GAMMA)
+    """Inverse of Eq. 7: density for a pressure [kg/m^3]. Scalars or arrays: the set-up fills
+    with it, and the kernels compile it for the open boundaries' hydrostatic buffers."""
+    return rho0 * (1.0 + pressure / b_coef) ** (1.0 / GAMMA)
 
 
 def hydrostatic_density(depth, rho0, gravity, b_coef):

@@ -32,7 +32,7 @@ import numpy as np
 
 from engine import eos, forces, kernels, mdbc
 from engine.backends.features import DIFFUSION_CODES, Features
-from engine.eos import GAMMA, tait_pressure
+from engine.eos import tait_density, tait_pressure
 from engine.forces import (artificial_viscosity, concentration_sums, continuity_term,
                            density_diffusion_term, hydrostatic_density_difference,
                            hydrostatic_scale, momentum_factor, viscous_dt_rate)
@@ -56,7 +56,8 @@ LEDGER_SIZE = 5
 
 PHYSICS = {
     "wendland_w": kernels.wendland_w, "wendland_grad_factor": kernels.wendland_grad_factor,
-    "tait_pressure": eos.tait_pressure, "continuity_term": forces.continuity_term,
+    "tait_pressure": eos.tait_pressure, "tait_density": eos.tait_density,
+    "continuity_term": forces.continuity_term,
     "density_diffusion_term": forces.density_diffusion_term,
     "hydrostatic_density_difference": forces.hydrostatic_density_difference,
     "hydrostatic_scale": forces.hydrostatic_scale,
@@ -644,7 +645,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         if ztype[k] == OUTLET and level == level:      # not NaN: an imposed level
             g = math.sqrt(prm.gx * prm.gx + prm.gy * prm.gy + prm.gz * prm.gz)
             p = prm.rho0 * g * max(level - z, 0.0)
-            rho_out[ii] = prm.rho0 * (1.0 + p / prm.b_coef) ** (1.0 / GAMMA)
+            rho_out[ii] = tait_density(p, prm.b_coef, prm.rho0)
         else:
             a00, b0, f_g, slope, cond = linear_fit_at(mx, my, mz, x, y, z, pos, rho, rho,
                                                       fstart, nx, ny, nz, prm)
