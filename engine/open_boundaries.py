@@ -59,7 +59,7 @@ class OpenBoundaryZones:
             row[Z_IMPOSED] = float(z.imposed())
         self.speed = np.zeros(len(ob.zones))
         self.headroom = default_headroom(case)
-        self.full = ledger_start(zone, len(ob.zones))[LEDGER_SIZE:]
+        self.full = buffer_counts(zone, len(ob.zones))
         self.pumps = [k for k, z in enumerate(ob.zones) if z.type == "outlet" and z.imposed()]
 
     def at(self, t: float, counts=None) -> np.ndarray:
@@ -75,11 +75,15 @@ class OpenBoundaryZones:
         return self.speed
 
 
+def buffer_counts(zone: np.ndarray, n_zones: int) -> np.ndarray:
+    """Each zone's buffer particles, from every particle's zone (0 fluid, k + 1 zone k)."""
+    return np.bincount(np.asarray(zone, np.int64), minlength=n_zones + 1)[1:]
+
+
 def ledger_start(zone: np.ndarray, n_zones: int) -> np.ndarray:
     """The open boundaries' counts at the start: the ledger at zero, then each zone's buffer
     particles."""
-    held = np.bincount(np.asarray(zone, np.int64), minlength=n_zones + 1)[1:]
-    return np.concatenate([np.zeros(LEDGER_SIZE, np.int64), held]).astype(np.int64)
+    return np.concatenate([np.zeros(LEDGER_SIZE, np.int64), buffer_counts(zone, n_zones)])
 
 
 def storage_full_message(capacity: int, headroom: int) -> str:
