@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.backends.base import BOUNDARY_ARRAYS, Backend
-from engine.backends.interactions import OUTFLOW, Z_COLUMNS
+from engine.backends.interactions import LEDGER_SIZE, OUTFLOW, Z_COLUMNS
 
 
 def cuda_available() -> bool:

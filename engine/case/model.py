@@ -14,7 +14,7 @@ from engine.case.open_boundaries import OpenBoundaries, buffer_bounds
 from engine.case.probes import Probe
 from engine.case.settings import (Domain, FluidProperties, Guards, Output, Physics, Resolution,
                                   Time)
-from engine.case.shapes import FluidShape, SolidShape, TankShape, shape_bounds, solid_reach
+from engine.case.shapes import FluidShape, SolidShape, shape_bounds, solid_reach
 
 
 class Geometry(StrictModel):

@@ -51,7 +51,7 @@ def test_no_fluid_gets_inside_the_notch_the_plate_the_slope_or_a_wall(tmp_path, 
     assert report.inside_solid_max == 0
     polygons = _solid_polygons(case)
     plate = case.geometry.solids[2]
-    side_before = None
+    side_before = low_before = None
     with h5py.File(tmp_path / "result.h5") as f:
         names = sorted(f["frames"])
         assert len(names) > 90

@@ -4,7 +4,6 @@ answers 4xx naming the field (or a warning for what can run), never a 5xx."""
 from __future__ import annotations
 
 import base64
-import copy
 
 import numpy as np
 import pytest
