@@ -64,13 +64,13 @@ class OpenBoundaryZones:
 
     def at(self, t: float, counts=None) -> np.ndarray:
         """The zones' speeds through their faces at time ``t`` (0 where none is imposed); a
-        pump's scaled by its buffer's full count over its count now (``counts``: the ledger
-        with the zones' counts, needed when there are pumps)."""
+        pump's scaled by its buffer's full count over its count now (``counts``: each zone's
+        buffer count, ``Backend.buffer_held``, needed when there are pumps)."""
         dim = self.case.dimension
         for k, z in enumerate(self.zones_def):
             self.speed[k] = z.speed(dim, self.case.dp, t)
         for k in self.pumps:
-            held = max(int(counts[LEDGER_SIZE + k]), 1)
+            held = max(int(counts[k]), 1)
             self.speed[k] *= min(self.full[k] / held, PUMP_BOOST)
         return self.speed
 

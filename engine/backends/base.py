@@ -87,7 +87,7 @@ class Backend:
             self.sort_boundary()
         self.sort_fluid()
         if self.zones is not None:
-            held = self.ledger_counts() if self.zones.pumps else None
+            held = self.buffer_held() if self.zones.pumps else None
             self.fill_buffers(self.zones.at(t, held))
         if self.features.boundary == "mdbc":
             self.boundary_correction(everywhere=False)

@@ -9,7 +9,7 @@ import numpy as np
 
 from engine.backends import cpu_kernels as ck
 from engine.backends.base import BOUNDARY_ARRAYS, Backend
-from engine.backends.interactions import OUTFLOW
+from engine.backends.interactions import LEDGER_SIZE, OUTFLOW
 from engine.neighbours import compute_keys, counting_sort, permute, permute_rows
 
 
@@ -175,6 +175,9 @@ class CpuBackend(Backend):
 
     def ledger_counts(self):
         return self.ob_counts
+
+    def buffer_held(self):
+        return self.ob_counts[LEDGER_SIZE:]
 
     def zone_kinds(self):
         """Open boundaries: 0 for fluid, k + 1 for a buffer particle of zone k (host_arrays'

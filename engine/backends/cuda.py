@@ -90,8 +90,9 @@ class CudaBackend(Backend):
             self.tmp_int = zeros(nb, np.int64)
             self.tmp_flag = zeros(nb, np.int8)
         self.bstatus = cuda.to_device(np.zeros(max(self.nb, 1), np.int8))
-        self.tally = cuda.to_device(np.zeros(self.gk.TALLY))    # each step's prefix sum resets it
-        self.tally_host = cuda.pinned_array(self.gk.TALLY, np.float64)
+        slots = self.gk.TALLY + (len(self.zones.types) if self.zones is not None else 0)
+        self.tally = cuda.to_device(np.zeros(slots))    # each step's prefix sum resets it
+        self.tally_host = cuda.pinned_array(slots, np.float64)
         self.pending_flagged = 0
         # Placeholders keep one signature for every feature set (see CpuBackend._allocate).
         self.near = cuda.to_device(np.full(nf if self.features.near_wall else 1, -1, np.int64))
@@ -105,6 +106,7 @@ class CudaBackend(Backend):
             self.zone_types = cuda.to_device(self.zones.types)
             self.zone_speed = cuda.to_device(self.zones.speed)
             self.next_id_host = int(self.next_id.copy_to_host()[0])
+            self.held_host = self.ob_counts.copy_to_host()[LEDGER_SIZE:]
         else:
             self.zone_table = cuda.to_device(np.zeros((1, Z_COLUMNS)))
             self.zone_types = cuda.to_device(np.zeros(1, np.int64))
@@ -242,6 +244,8 @@ class CudaBackend(Backend):
         self.removed_now = int(t[gk.TALLY_REMOVED])
         self.pending_flagged = flagged + self.removed_now
         self.made = -1 if t[gk.TALLY_FULL] > 0 else int(t[gk.TALLY_MADE])
+        if self.zones is not None:
+            self.held_host += t[gk.TALLY:].astype(np.int64)
         if self.made > 0:
             self.nfa += self.made
             self.next_id_host += self.made
@@ -266,6 +270,9 @@ class CudaBackend(Backend):
 
     def ledger_counts(self):
         return self._read(self.ob_counts)
+
+    def buffer_held(self):
+        return self.held_host
 
     # Host views -------------------------------------------------------------------------------
     def flagged(self):
@@ -398,6 +405,8 @@ class CudaBackend(Backend):
             if name == "next_id":
                 self.next_id_host = int(value[0])
                 continue
+            if name == "ob_counts":
+                self.held_host = value[LEDGER_SIZE:].copy()
             a = getattr(self, name)
             if a.shape != value.shape:
                 full = a.copy_to_host()

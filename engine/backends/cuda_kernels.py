@@ -63,6 +63,13 @@ def blocks(n: int) -> int:
     return max((n + THREADS - 1) // THREADS, 1)
 
 
+@_device
+def count_buffer(ledger, tally, z, change):
+    """Zone ``z``'s buffer gained (``change`` 1) or lost (-1) a particle."""
+    cuda.atomic.add(ledger, LEDGER_SIZE + z, change)
+    cuda.atomic.add(tally, TALLY + z, float(change))
+
+
 def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
               next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm):
     """The open boundaries' pass of particle ``nb + ii`` after its corrector (as the CPU's
@@ -71,7 +78,8 @@ def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, zt
     slot past the active ones (taken with an atomic in ``tally[TALLY_MADE]``; counted in
     its cell here; ``tally[TALLY_FULL]`` when no slot is left). ``ledger`` adds (made,
     removed, buffer to fluid, fluid to buffer, fluid removed) and keeps each zone's buffer
-    particles from ``ledger[LEDGER_SIZE]`` on."""
+    particles from ``ledger[LEDGER_SIZE]`` on; their changes this step go to the tally from
+    ``tally[TALLY]`` on too, so that the host follows them without reading the ledger."""
     i = nb + ii
     action, z = zone_transition_at(i, pos, kind, zones, ztype)
     if action == REMOVE:
@@ -81,16 +89,16 @@ def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, zt
         if kind[i] == 0:
             cuda.atomic.add(ledger, 4, 1)
         else:
-            cuda.atomic.add(ledger, LEDGER_SIZE + z, -1)
+            count_buffer(ledger, tally, z, -1)
     elif action == TO_BUFFER:
         kind[i] = z + 1
         cuda.atomic.add(ledger, 3, 1)
-        cuda.atomic.add(ledger, LEDGER_SIZE + z, 1)
+        count_buffer(ledger, tally, z, 1)
     elif action == TO_FLUID:
         kind[i] = 0
         cuda.atomic.add(ledger, 2, 1)
         if ztype[z] != INLET:
-            cuda.atomic.add(ledger, LEDGER_SIZE + z, -1)
+            count_buffer(ledger, tally, z, -1)
             return
         slot = int(cuda.atomic.add(tally, TALLY_MADE, 1.0))
         j = nb + nfa + slot
@@ -285,7 +293,8 @@ PAIR_KERNELS = ("forces", "mdbc_ghost_density")
 
 # The tally's slots: the time-step maxima (|a|^2, |v|^2, viscous rate), then the corrector's
 # flagged particles, particles inside solids and largest depth inside one; with open
-# boundaries the particles the zones made and removed, and 1 when the storage ran out.
+# boundaries the particles the zones made and removed, 1 when the storage ran out, and from
+# TALLY on the change in each zone's buffer count.
 TALLY_DEPTH, TALLY_MADE, TALLY_REMOVED, TALLY_FULL = 5, 6, 7, 8
 TALLY = 9
 
@@ -353,8 +362,8 @@ def prefix_sum(counts, first, table, fill, tally):
     reset."""
     partial = cuda.shared.array(SCAN_THREADS, dtype=int64)
     t = cuda.threadIdx.x
-    if t < TALLY:      # every slot at 0 but the depth's, which starts at -inf
-        tally[t] = -math.inf if t == TALLY_DEPTH else 0.0
+    for s in range(t, tally.shape[0], SCAN_THREADS):  # at 0 but the depth's, at -inf
+        tally[s] = -math.inf if s == TALLY_DEPTH else 0.0
     n = table.shape[0]
     chunk = (n + SCAN_THREADS - 1) // SCAN_THREADS
     lo = min(t * chunk, n)

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from engine.backends.features import Features
+from engine.backends.interactions import LEDGER_SIZE
 from engine.case import apply_overrides, case_from_dict
 from engine.geometry import build_particles
 from engine.neighbours import compute_keys, counting_sort
@@ -299,13 +300,17 @@ def test_open_boundaries_on_the_device_follow_the_cpu():
     cpu, gpu = _pair(case)
     dt_c = dt_g = math.inf
     t = 0.0
-    for _ in range(25):       # about 0.02 s: the first layers have crossed both faces
+    for k in range(25):       # about 0.02 s: the first layers have crossed both faces
+        reads = gpu.reads
         out_c, out_g = cpu.step(dt_c, 0.0, t), gpu.step(dt_g, 0.0, t)
         assert out_c.dt == pytest.approx(out_g.dt, rel=1e-9)
         dt_c, dt_g, t = out_c.dt_next, out_g.dt_next, t + out_c.dt
+        # The outlet is a pump: the host follows its buffer count in the step's one read.
+        assert k == 0 or gpu.reads - reads == 1
     for b in (cpu, gpu):
         b.drop_removed()
     assert list(cpu.ledger_counts()) == list(gpu.ledger_counts())
+    assert list(gpu.buffer_held()) == list(gpu.ledger_counts()[LEDGER_SIZE:])
     made, removed = cpu.ledger_counts()[:2]
     assert made > 0 and removed > 0
     a, b = cpu.host_arrays(), gpu.host_arrays()
