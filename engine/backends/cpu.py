@@ -107,7 +107,7 @@ class CpuBackend(Backend):
         k.pressures(self.rho, self.press, nb + nfa, prm)
         k.fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
                        self.bstart, self.fstart, g.nx, g.ny, prm, self.acc, self.drho,
-                       self.vrate, self.near, self.shift)
+                       self.vrate, self.near, self.shift, self.kind)
         if self.features.boundary == "dbc":
             k.boundary_continuity(self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny,
                                   prm, self.drho)

@@ -61,10 +61,10 @@ def cpu_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def fluid_forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm,
-                     acc, drho, vrate, near, shift):
+                     acc, drho, vrate, near, shift, kind):
         for ii in prange(nfa):
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate, near, shift)
+                            acc, drho, vrate, near, shift, kind)
 
     def dt_stats(acc, vel, vrate, nb, nfa):
         """Largest |acceleration|, |velocity| and viscous rate over active fluid."""

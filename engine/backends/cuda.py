@@ -207,7 +207,7 @@ class CudaBackend(Backend):
         threads = nb + nfa if self.features.boundary == "dbc" else nfa
         self._go(self.kernels.forces, threads, self.pos, self.vel, self.rho, self.press, nb,
                  nfa, self.keys, self.bstart, self.fstart, g.nx, g.ny, self.params, self.acc,
-                 self.drho, self.vrate, self.near, self.shift, self.tally)
+                 self.drho, self.vrate, self.near, self.shift, self.kind, self.tally)
 
     def force_stats(self):
         return self._maxima(self._read(self.tally, self.tally_host))

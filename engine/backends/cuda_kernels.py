@@ -122,7 +122,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             pressure_at(i, rho, press, prm)
 
     def forces(pos, vel, rho, press, nb, nfa, keys, bstart, fstart, nx, ny, prm, acc, drho,
-               vrate, near, shift, tally):
+               vrate, near, shift, kind, tally):
         """Fluid forces and continuity; with DBC the first ``nb`` threads take the boundary
         continuity. The block's largest |a|^2, |v|^2 and viscous rate go to ``tally[0:3]``."""
         k = cuda.grid(1)
@@ -132,7 +132,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
             boundary_continuity_at(k, pos, vel, keys, fstart, nx, ny, prm, drho)
         elif 0 <= ii < nfa:
             fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                            acc, drho, vrate, near, shift)
+                            acc, drho, vrate, near, shift, kind)
             for d in range(DIM):
                 a2 += acc[d, ii] * acc[d, ii]
                 v2 += vel[d, nb + ii] * vel[d, nb + ii]

@@ -101,7 +101,7 @@ def compiled_physics(device, precision: str = "float64") -> dict:
 # Bound in the bodies' globals by particle_functions, per feature set (see separation_in):
 # the helpers, and the pair arithmetic's type with its literals (float32 or float64).
 separation = wall_contact_at = point_sums_at = shift_at = wall_normal_force_at = None
-linear_fit_at = zone_coordinates_at = None
+linear_fit_at = zone_coordinates_at = no_forces_at = None
 REAL = ZERO = ONE = HALF = None
 
 
@@ -335,6 +335,21 @@ def linear_fit_in(dim: int):
     return linear_fit_at
 
 
+def no_forces_in(dim: int, near_wall: bool):
+    """``no_forces_at(ii, i, acc, drho, vrate, near)``: particle ``i`` (fluid row ``ii``)
+    without forces, density rate, viscous rate or nearest wall particle."""
+    DIM, NEAR = dim, near_wall
+
+    def no_forces_at(ii, i, acc, drho, vrate, near):
+        for d in range(DIM):
+            acc[d, ii] = ZERO
+        drho[i] = ZERO
+        vrate[ii] = ZERO
+        if NEAR:
+            near[ii] = -1
+    return no_forces_at
+
+
 def zone_frame_in():
     """``zone_coordinates_at(x, y, z, zones, k)`` (open boundaries)."""
     def zone_coordinates_at(x, y, z, zones, k):
@@ -361,18 +376,24 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     MOVING = feat.moving
     WALL_DIFF = feat.wall_diffusion
     SHIFT = feat.shifting
+    OPEN = feat.open_boundaries
     DY0, DY1 = (-1, 2) if DIM == 3 else (0, 1)
 
     def pressure_at(i, rho, press, prm):
         press[i] = tait_pressure(rho[i], REAL(prm.b_coef), REAL(prm.inv_rho0))
 
     def fluid_forces_at(ii, pos, vel, rho, press, nb, keys, bstart, fstart, nx, ny, prm,
-                        acc, drho, vrate, near, shift):
+                        acc, drho, vrate, near, shift, kind):
         """Eqs. 1 and 5 for fluid particle ``nb + ii``: its density rate, acceleration and
         viscous time-step rate, summed over its boundary and fluid neighbours; with the
         no-penetration or inside-solid features, also its nearest boundary particle (or -1);
         with shifting, its concentration gradient and position divergence (Eq. 14, over
-        boundary and fluid neighbours alike, so that a wall does not read as a surface)."""
+        boundary and fluid neighbours alike, so that a wall does not read as a surface).
+        An open boundary's buffer particle gets none: its density and velocity are the zone's
+        (``buffer_state_at``), and forces on it would only limit the time step."""
+        if OPEN and kind[nb + ii] != 0:
+            no_forces_at(ii, nb + ii, acc, drho, vrate, near)
+            return
         h, eta2, mass, support2 = REAL(prm.h), REAL(prm.eta2), REAL(prm.mass), REAL(prm.support2)
         inv_h, grad_coef, diff_coef = REAL(prm.inv_h), REAL(prm.grad_coef), REAL(prm.diff_coef)
         gx, gy, gz = REAL(prm.gx), REAL(prm.gy), REAL(prm.gz)
@@ -759,6 +780,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
     build(wall_force_in(DIM, MOVING), pair_device)
     build(linear_fit_in(DIM), pair_device)
     build(zone_frame_in())
+    build(no_forces_in(DIM, NEAR))
     # Numba compiles on first call: a function a feature set never calls costs nothing.
     return {
         "pressure_at": build(pressure_at),
