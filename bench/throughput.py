@@ -9,9 +9,10 @@ included. Full physics: Wendland, Tait, artificial viscosity, Fourtakas density 
 (and mDBC for the mDBC/DBC ratio). ``rolling``: the SPHERIC 10 tank at dp = 0.004 m rolling with
 its measured angle against the same tank held fixed, DBC and mDBC, time per step of each, the
 rolling and fixed runs alternating so that a drift of the machine reaches both. ``open``: the
-``open_channel_2d`` preset at dp = 0.0025 m (about 24,000 particles) with its inlet, outlet and
-Fick shifting against the same channel closed by walls at both ends without shifting, time per
-step, alternating alike. Run it on an idle machine: it prints the load average first.
+``open_channel_2d`` preset at dp = 0.0025 m (about 20,000 particles) with its inlet, outlet and
+Fick shifting, and without shifting, against the same channel closed by walls at both ends
+without shifting, time per step, alternating alike, with each step phase's time. Run it on an
+idle machine: it prints the load average first.
 """
 
 from __future__ import annotations
@@ -83,13 +84,13 @@ def rolling_cost(threads, repeats, steps=150):
                   f"{ms[False] / ms[True]:.3f} |", flush=True)
 
 
-def channel(open_ends: bool, dp=0.0025):
-    """The open channel preset at ``dp``: with its zones and Fick shifting, or closed by walls
-    at both ends (where the buffers were) without shifting."""
+def channel(open_ends: bool, shifting: bool = True, dp=0.0025):
+    """The open channel preset at ``dp``: with its zones (and Fick shifting unless not
+    ``shifting``), or closed by walls at both ends (where the buffers were) without shifting."""
     data = preset_dict("open_channel_2d")
     over = {"resolution": {"dp": dp}}
     if open_ends:
-        over["physics"] = {"shifting": {"scheme": "fick"}}
+        over["physics"] = {"shifting": {"scheme": "fick" if shifting else "none"}}
     else:
         bed = data["geometry"]["solids"][0]
         ends = [{"type": "box", "name": name, "min": [x, -0.04], "max": [x + 0.04, 0.2]}
@@ -99,27 +100,53 @@ def channel(open_ends: bool, dp=0.0025):
     return case_from_dict(apply_overrides(data, over))
 
 
+# A step's phases (``Backend.step``), timed one by one for the open channel's breakdown.
+PHASES = ("sort_fluid", "fill_buffers", "compute_forces", "predict", "correct", "pass_zones")
+
+
+def timed_phases(b) -> dict:
+    """Wraps ``b``'s step phases so that each adds its wall time to the dict returned."""
+    spent = dict.fromkeys(PHASES, 0.0)
+    for name in PHASES:
+        def timed(*args, _method=getattr(b, name), _name=name):
+            t0 = time.perf_counter()
+            out = _method(*args)
+            spent[_name] += time.perf_counter() - t0
+            return out
+        setattr(b, name, timed)
+    return spent
+
+
 def open_cost(threads, repeats, steps=300):
-    """Open channel (inlet, outlet, shifting) / closed channel time per step."""
+    """Open channel (inlet, outlet, shifting; and without shifting) / closed channel time per
+    step, the three alternating, with where each one's step goes."""
+    variants = {"open": (True, True), "open, no shifting": (True, False),
+                "closed": (False, False)}
     print("\nOpen boundaries: open_channel_2d at dp = 0.0025 m, inlet + outlet + Fick shifting "
-          "against closed ends without shifting\n"
-          "| threads | open particles | closed particles | open ms/step | closed ms/step | "
-          "ratio |\n|---|---|---|---|---|---|")
+          "against closed ends without shifting; ms/step median (least) of the runs\n"
+          "| threads | channel | particles | ms/step | per step vs closed | "
+          + " | ".join(PHASES) + " |\n|---|---|---|---|---|" + "---|" * len(PHASES))
     for t in threads:
-        runs = {kind: make(channel(kind), threads=t) for kind in (True, False)}
-        dt_next = {kind: math.inf for kind in runs}
-        walls = {True: [], False: []}
+        runs = {name: make(channel(*v), threads=t) for name, v in variants.items()}
+        dt_next = {name: math.inf for name in runs}
+        walls = {name: [] for name in runs}
         for k in range(repeats + 1):       # the first round compiles and warms up
-            for kind, b in runs.items():
+            if k == 1:
+                spent = {name: timed_phases(b) for name, b in runs.items()}
+            for name, b in runs.items():
                 t0 = time.perf_counter()
                 for _ in range(steps):
-                    dt_next[kind] = b.step(dt_next[kind], 0.0).dt_next
+                    dt_next[name] = b.step(dt_next[name], 0.0).dt_next
                 if k:
-                    walls[kind].append(time.perf_counter() - t0)
-        ms = {kind: 1e3 * statistics.median(v) / steps for kind, v in walls.items()}
-        n = {kind: b.nb + b.nfa for kind, b in runs.items()}
-        print(f"| {t} | {n[True]:,} | {n[False]:,} | {ms[True]:.3f} | {ms[False]:.3f} | "
-              f"{ms[True] / ms[False]:.3f} |", flush=True)
+                    walls[name].append(time.perf_counter() - t0)
+        ms = {name: 1e3 * statistics.median(v) / steps for name, v in walls.items()}
+        least = {name: 1e3 * min(v) / steps for name, v in walls.items()}
+        for name, b in runs.items():
+            phases = " | ".join(f"{1e3 * spent[name][p] / (steps * repeats):.2f}"
+                                for p in PHASES)
+            print(f"| {t} | {name} | {b.nb + b.nfa:,} | {ms[name]:.2f} ({least[name]:.2f}) | "
+                  f"{ms[name] / ms['closed']:.3f} ({least[name] / least['closed']:.3f}) | "
+                  f"{phases} |", flush=True)
 
 
 def array_bytes(b) -> int:
