@@ -2,7 +2,8 @@
 
 A backend owns the particle arrays (host or device) and implements the primitive operations:
 ``sort_fluid``, ``boundary_correction`` (mDBC), ``compute_forces`` (keeps the step's largest
-acceleration, velocity and viscous rate for the time step; ``force_stats`` reads them),
+acceleration, velocity and viscous rate for the time step; ``force_stats`` reads them; with
+shifting, also its sums unless ``shift_sums`` is false),
 ``predict``, ``correct`` (returns how many particles it flagged, how many are inside solids and
 the step's maxima) and the host views used for probes, frames and checkpoints.
 """
@@ -91,7 +92,7 @@ class Backend:
             self.fill_buffers(self.zones.at(t, held))
         if self.features.boundary == "mdbc":
             self.boundary_correction(everywhere=False)
-        self.compute_forces()
+        self.compute_forces(shift_sums=False)   # the corrector reads the second stage's
         if not math.isfinite(dt_limit):
             dt_limit = self._dt(self.force_stats())
         dt = dt_limit

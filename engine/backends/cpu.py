@@ -25,6 +25,7 @@ class CpuBackend(Backend):
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         super().__init__(case, particles, features)
         self.kernels = ck.cpu_kernels(features)
+        self.predictor_kernels = ck.cpu_kernels(features.predictor_stage)
         self.device = f"CPU, {numba.get_num_threads()} Numba threads ({os.cpu_count()} cores)"
         self._allocate()
         if self.motions is not None:
@@ -101,11 +102,11 @@ class CpuBackend(Backend):
         self.nfa = int(active)
 
     # The two half steps ---------------------------------------------------------------------
-    def compute_forces(self):
+    def compute_forces(self, shift_sums: bool = True):
         k, g, prm = self.kernels, self.grid, self.params
         nb, nfa = self.nb, self.nfa
         k.pressures(self.rho, self.press, nb + nfa, prm)
-        k.fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
+        (k if shift_sums else self.predictor_kernels).fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
                        self.bstart, self.fstart, g.nx, g.ny, prm, self.acc, self.drho,
                        self.vrate, self.near, self.shift, self.kind)
         if self.features.boundary == "dbc":

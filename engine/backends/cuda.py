@@ -55,6 +55,7 @@ class CudaBackend(Backend):
         self.cuda, self.gk = cuda, gk
         super().__init__(case, particles, features)
         self.kernels = gk.cuda_kernels(features)
+        self.predictor_kernels = gk.cuda_kernels(features.predictor_stage)
         self.device = device_name()
         self._upload()
         if self.motions is not None:
@@ -200,12 +201,13 @@ class CudaBackend(Backend):
                  self.normal)
 
     # The two half steps ---------------------------------------------------------------------
-    def compute_forces(self):
+    def compute_forces(self, shift_sums: bool = True):
         """Forces, continuity and (DBC) the boundary continuity in one launch; the pressures
         they read were made where the densities were (permute, mDBC, predictor)."""
         g, nb, nfa = self.grid, self.nb, self.nfa
         threads = nb + nfa if self.features.boundary == "dbc" else nfa
-        self._go(self.kernels.forces, threads, self.pos, self.vel, self.rho, self.press, nb,
+        kernels = self.kernels if shift_sums else self.predictor_kernels
+        self._go(kernels.forces, threads, self.pos, self.vel, self.rho, self.press, nb,
                  nfa, self.keys, self.bstart, self.fstart, g.nx, g.ny, self.params, self.acc,
                  self.drho, self.vrate, self.near, self.shift, self.kind, self.tally)
 

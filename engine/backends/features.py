@@ -8,7 +8,7 @@ features share one compiled variant.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 from engine.case import Case
@@ -32,6 +32,12 @@ class Features:
     wall_diffusion: bool = False   # mDBC: density diffusion between fluid and walls too
     shifting: bool = False         # Fick particle shifting in the corrector
     open_boundaries: bool = False  # inlets/outlets: buffer particles move as the zones say
+
+    @property
+    def predictor_stage(self) -> "Features":
+        """The features of a step's first force evaluation: shifting's sums are read only by
+        the corrector, after the second one, so the first leaves them out."""
+        return replace(self, shifting=False)
 
     @property
     def near_wall(self) -> bool:
