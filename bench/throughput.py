@@ -11,8 +11,8 @@ its measured angle against the same tank held fixed, DBC and mDBC, time per step
 rolling and fixed runs alternating so that a drift of the machine reaches both. ``open``: the
 ``open_channel_2d`` preset at dp = 0.0025 m (about 20,000 particles) with its inlet, outlet and
 Fick shifting, and without shifting, against the same channel closed by walls at both ends
-without shifting, time per step, alternating alike, with each step phase's time. Run it on an
-idle machine: it prints the load average first.
+without shifting, time per step (the median of 5 x ``--repeats`` alternating runs of 60 steps),
+with each step phase's time. Run it on an idle machine: it prints the load average first.
 """
 
 from __future__ import annotations
@@ -108,18 +108,20 @@ def timed_phases(b) -> dict:
     """Wraps ``b``'s step phases so that each adds its wall time to the dict returned."""
     spent = dict.fromkeys(PHASES, 0.0)
     for name in PHASES:
-        def timed(*args, _method=getattr(b, name), _name=name):
+        def timed(*args, _method=getattr(b, name), _name=name, **kwargs):
             t0 = time.perf_counter()
-            out = _method(*args)
+            out = _method(*args, **kwargs)
             spent[_name] += time.perf_counter() - t0
             return out
         setattr(b, name, timed)
     return spent
 
 
-def open_cost(threads, repeats, steps=300):
+def open_cost(threads, repeats, steps=60):
     """Open channel (inlet, outlet, shifting; and without shifting) / closed channel time per
-    step, the three alternating, with where each one's step goes."""
+    step, with where each one's step goes. The three alternate in short runs (5 per repeat),
+    so that the shared machine's drift, which lasts seconds, reaches all three alike."""
+    repeats *= 5
     variants = {"open": (True, True), "open, no shifting": (True, False),
                 "closed": (False, False)}
     print("\nOpen boundaries: open_channel_2d at dp = 0.0025 m, inlet + outlet + Fick shifting "
