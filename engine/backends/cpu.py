@@ -58,6 +58,8 @@ class CpuBackend(Backend):
         if self.zones is not None:       # the buffers' new state, before it is written
             self.buffer_rho = np.zeros(nf, ft)
             self.buffer_vel = np.zeros((dim, nf), ft)
+            self.zone_action = np.zeros(nf, np.int8)      # zone_transitions' scratch
+            self.zone_of = np.zeros(nf, np.int64)
 
     def _keys(self, first, last, status):
         g, prm = self.grid, self.params
@@ -151,7 +153,8 @@ class CpuBackend(Backend):
         removed = self.ob_counts[1]
         made = self.kernels.zone_transitions(self.pos, self.vel, self.rho, self.ids, self.kind,
                                              self.status, self.nb, self.nfa, self.n, z.table,
-                                             z.types, self.next_id[0], self.ob_counts)
+                                             z.types, self.next_id[0], self.ob_counts,
+                                             self.zone_action, self.zone_of)
         self.removed_now = int(self.ob_counts[1] - removed)
         if made > 0:
             self.nfa += int(made)

@@ -13,8 +13,8 @@ import math
 from numba import njit, prange
 
 from engine.backends.features import Features
-from engine.backends.interactions import (INLET, LEDGER_SIZE, OK, OUTFLOW, REMOVE, TO_BUFFER,
-                                          TO_FLUID, KernelSet, compiled_physics,
+from engine.backends.interactions import (INLET, LEDGER_SIZE, OK, OUTFLOW, REMOVE, STAY,
+                                          TO_BUFFER, TO_FLUID, KernelSet, compiled_physics,
                                           particle_functions, specialise)
 
 PHYSICS = {precision: compiled_physics(njit(cache=True), precision)
@@ -165,31 +165,38 @@ def cpu_kernels(feat: Features) -> KernelSet:
                     vel[d, nb + ii] = vel_out[d, ii]
 
     def zone_transitions(pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
-                         next_id, counts):
+                         next_id, counts, action, zone):
         """The open boundaries after a step (``zone_transition_at``): kinds change, removed
         particles get status OUTFLOW and inlets make new buffer particles in the free slots
         after the active ones, with ids from ``next_id``. Returns how many it made, or -1 when
         the slots ran out (the step is then half done: the run must stop). ``counts`` adds
         (made, removed, buffer to fluid, fluid to buffer, fluid removed) and keeps each zone's
-        buffer particles from ``counts[LEDGER_SIZE]`` on."""
+        buffer particles from ``counts[LEDGER_SIZE]`` on. Every particle's test against the
+        zones runs in parallel (into ``action`` and ``zone``); the bookkeeping of the few that
+        move runs in row order, so that the new particles' slots and ids do not depend on the
+        threads."""
+        for ii in prange(nfa):
+            action[ii] = STAY
+            if status[ii] == OK:
+                action[ii], zone[ii] = zone_transition_at(nb + ii, pos, kind, zones, ztype)
         made = 0
         for ii in range(nfa):
-            if status[ii] != OK:
+            if action[ii] == STAY:
                 continue
             i = nb + ii
-            action, k = zone_transition_at(i, pos, kind, zones, ztype)
-            if action == REMOVE:
+            k = zone[ii]
+            if action[ii] == REMOVE:
                 status[ii] = OUTFLOW
                 counts[1] += 1
                 if kind[i] == 0:
                     counts[4] += 1
                 else:
                     counts[LEDGER_SIZE + k] -= 1
-            elif action == TO_BUFFER:
+            elif action[ii] == TO_BUFFER:
                 kind[i] = k + 1
                 counts[3] += 1
                 counts[LEDGER_SIZE + k] += 1
-            elif action == TO_FLUID:
+            elif action[ii] == TO_FLUID:
                 kind[i] = 0
                 counts[2] += 1
                 if ztype[k] == INLET:
@@ -221,7 +228,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
              "corrector": (corrector, plain)}
     if OPEN:
         loops["buffer_fill"] = (buffer_fill, pairs)
-        loops["zone_transitions"] = (zone_transitions, njit(cache=True))
+        loops["zone_transitions"] = (zone_transitions, plain)
     if DBC:
         loops["boundary_continuity"] = (boundary_continuity, pairs)
     else:
