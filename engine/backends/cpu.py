@@ -108,9 +108,10 @@ class CpuBackend(Backend):
         k, g, prm = self.kernels, self.grid, self.params
         nb, nfa = self.nb, self.nfa
         k.pressures(self.rho, self.press, nb + nfa, prm)
-        (k if shift_sums else self.predictor_kernels).fluid_forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys,
-                       self.bstart, self.fstart, g.nx, g.ny, prm, self.acc, self.drho,
-                       self.vrate, self.near, self.shift, self.kind)
+        forces = (k if shift_sums else self.predictor_kernels).fluid_forces
+        forces(self.pos, self.vel, self.rho, self.press, nb, nfa, self.keys, self.bstart,
+               self.fstart, g.nx, g.ny, prm, self.acc, self.drho, self.vrate, self.near,
+               self.shift, self.kind)
         if self.features.boundary == "dbc":
             k.boundary_continuity(self.pos, self.vel, nb, self.keys, self.fstart, g.nx, g.ny,
                                   prm, self.drho)
