@@ -60,6 +60,7 @@ class CpuBackend(Backend):
             self.buffer_vel = np.zeros((dim, nf), ft)
             self.zone_action = np.zeros(nf, np.int8)      # zone_transitions' scratch
             self.zone_of = np.zeros(nf, np.int64)
+            self.zone_removed = np.zeros(nf, np.int64)
 
     def _keys(self, first, last, status):
         g, prm = self.grid, self.params
@@ -155,8 +156,11 @@ class CpuBackend(Backend):
         made = self.kernels.zone_transitions(self.pos, self.vel, self.rho, self.ids, self.kind,
                                              self.status, self.nb, self.nfa, self.n, z.table,
                                              z.types, self.next_id[0], self.ob_counts,
-                                             self.zone_action, self.zone_of)
+                                             self.zone_action, self.zone_of, self.zone_removed)
         self.removed_now = int(self.ob_counts[1] - removed)
+        if self.features.boundary == "dbc" and made >= 0 and (made or self.removed_now):
+            self.kernels.wall_jumps(self.pos, self.rho, self.nb, self.nb + self.nfa, made,
+                                    self.zone_removed, self.removed_now, self.params)
         if made > 0:
             self.nfa += int(made)
             self.next_id[0] += made

@@ -49,7 +49,7 @@ pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at =
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
 zone_transition_at = buffer_state_at = predict_buffer_at = correct_buffer_at = None
-make_inlet_particle_at = None
+make_inlet_particle_at = wall_kernel_jump_at = None
 
 
 @functools.lru_cache(maxsize=None)
@@ -165,21 +165,22 @@ def cpu_kernels(feat: Features) -> KernelSet:
                     vel[d, nb + ii] = vel_out[d, ii]
 
     def zone_transitions(pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
-                         next_id, counts, action, zone):
+                         next_id, counts, action, zone, removed_rows):
         """The open boundaries after a step (``zone_transition_at``): kinds change, removed
         particles get status OUTFLOW and inlets make new buffer particles in the free slots
         after the active ones, with ids from ``next_id``. Returns how many it made, or -1 when
         the slots ran out (the step is then half done: the run must stop). ``counts`` adds
         (made, removed, buffer to fluid, fluid to buffer, fluid removed) and keeps each zone's
-        buffer particles from ``counts[LEDGER_SIZE]`` on. Every particle's test against the
-        zones runs in parallel (into ``action`` and ``zone``); the bookkeeping of the few that
-        move runs in row order, so that the new particles' slots and ids do not depend on the
-        threads."""
+        buffer particles from ``counts[LEDGER_SIZE]`` on; the rows removed go to
+        ``removed_rows`` in row order. Every particle's test against the zones runs in parallel
+        (into ``action`` and ``zone``); the bookkeeping of the few that move runs in row order,
+        so that the new particles' slots and ids do not depend on the threads."""
         for ii in prange(nfa):
             action[ii] = STAY
             if status[ii] == OK:
                 action[ii], zone[ii] = zone_transition_at(nb + ii, pos, kind, zones, ztype)
         made = 0
+        removed_before = counts[1]
         for ii in range(nfa):
             if action[ii] == STAY:
                 continue
@@ -187,6 +188,7 @@ def cpu_kernels(feat: Features) -> KernelSet:
             k = zone[ii]
             if action[ii] == REMOVE:
                 status[ii] = OUTFLOW
+                removed_rows[counts[1] - removed_before] = i
                 counts[1] += 1
                 if kind[i] == 0:
                     counts[4] += 1
@@ -212,6 +214,10 @@ def cpu_kernels(feat: Features) -> KernelSet:
         counts[0] += made
         return made
 
+    def wall_jumps(pos, rho, nb, first_new, made, removed_rows, removed, prm):
+        for b in prange(nb):
+            wall_kernel_jump_at(b, pos, rho, first_new, made, removed_rows, removed, prm)
+
     def move_boundary(ref_pos, ref_normal, bsolid, poses, nb, pos, vel, normal):
         for b in prange(nb):
             move_boundary_at(b, ref_pos, ref_normal, bsolid, poses, pos, vel, normal)
@@ -229,6 +235,8 @@ def cpu_kernels(feat: Features) -> KernelSet:
     if OPEN:
         loops["buffer_fill"] = (buffer_fill, pairs)
         loops["zone_transitions"] = (zone_transitions, plain)
+    if OPEN and DBC:
+        loops["wall_jumps"] = (wall_jumps, plain)
     if DBC:
         loops["boundary_continuity"] = (boundary_continuity, pairs)
     else:

@@ -108,10 +108,12 @@ class CudaBackend(Backend):
             self.zone_speed = cuda.to_device(self.zones.speed)
             self.next_id_host = int(self.next_id.copy_to_host()[0])
             self.held_host = self.ob_counts.copy_to_host()[LEDGER_SIZE:]
+            self.zone_removed = zeros(nf, np.int64)      # the rows the zones' pass removed
         else:
             self.zone_table = cuda.to_device(np.zeros((1, Z_COLUMNS)))
             self.zone_types = cuda.to_device(np.zeros(1, np.int64))
             self.ob_counts = cuda.to_device(np.zeros(LEDGER_SIZE, np.int64))
+            self.zone_removed = zeros(1, np.int64)
             self.next_id_host = 0
         self.made = 0
 
@@ -232,7 +234,8 @@ class CudaBackend(Backend):
 
     def correct(self, dt):
         g, gk = self.grid, self.gk
-        zones = (self.zone_table, self.zone_types, self.next_id_host, self.n, self.ob_counts)
+        zones = (self.zone_table, self.zone_types, self.next_id_host, self.n, self.ob_counts,
+                 self.zone_removed)
         self._go(self.kernels.corrector, max(self.nfa, self.nb), self.pos, self.vel,
                  self.rho, self.acc, self.drho, self.nb, self.nfa, dt, self.pos_n, self.vel_n,
                  self.rho_n, self.params, self.status, self.near, self.normal, self.shift,
@@ -248,6 +251,11 @@ class CudaBackend(Backend):
         self.made = -1 if t[gk.TALLY_FULL] > 0 else int(t[gk.TALLY_MADE])
         if self.zones is not None:
             self.held_host += t[gk.TALLY:].astype(np.int64)
+            if self.features.boundary == "dbc" and self.made >= 0 and (self.made
+                                                                        or self.removed_now):
+                self._go(self.kernels.wall_jumps, self.nb, self.pos, self.rho, self.nb,
+                         self.nb + self.nfa, self.made, self.zone_removed, self.removed_now,
+                         self.params)
         if self.made > 0:
             self.nfa += self.made
             self.next_id_host += self.made

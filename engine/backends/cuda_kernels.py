@@ -56,7 +56,7 @@ pressure_at = fluid_forces_at = boundary_continuity_at = mdbc_ghost_density_at =
 predict_fluid_at = predict_boundary_at = correct_fluid_at = correct_boundary_at = None
 point_sums_at = sensor_at = move_boundary_at = wall_density_needed_at = None
 zone_transition_at = buffer_state_at = predict_buffer_at = correct_buffer_at = None
-make_inlet_particle_at = None
+make_inlet_particle_at = wall_kernel_jump_at = None
 
 
 def blocks(n: int) -> int:
@@ -71,12 +71,13 @@ def count_buffer(ledger, tally, z, change):
 
 
 def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
-              next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm):
+              next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm, removed_rows):
     """The open boundaries' pass of particle ``nb + ii`` after its corrector (as the CPU's
     ``zone_transitions``): a removed one gets status OUTFLOW (``tally[TALLY_REMOVED]``
-    counts it), and an inlet particle that became fluid makes a new one in the next free
-    slot past the active ones (taken with an atomic in ``tally[TALLY_MADE]``; counted in
-    its cell here; ``tally[TALLY_FULL]`` when no slot is left). ``ledger`` adds (made,
+    counts it and its row goes to ``removed_rows`` in that order), and an inlet particle
+    that became fluid makes a new one in the next free slot past the active ones (taken
+    with an atomic in ``tally[TALLY_MADE]``; counted in its cell here; ``tally[TALLY_FULL]``
+    when no slot is left). ``ledger`` adds (made,
     removed, buffer to fluid, fluid to buffer, fluid removed) and keeps each zone's buffer
     particles from ``ledger[LEDGER_SIZE]`` on; their changes this step go to the tally from
     ``tally[TALLY]`` on too, so that the host follows them without reading the ledger."""
@@ -84,7 +85,7 @@ def pass_zone(ii, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, zt
     action, z = zone_transition_at(i, pos, kind, zones, ztype)
     if action == REMOVE:
         status[ii] = OUTFLOW
-        cuda.atomic.add(tally, TALLY_REMOVED, 1.0)
+        removed_rows[int(cuda.atomic.add(tally, TALLY_REMOVED, 1.0))] = i
         cuda.atomic.add(ledger, 1, 1)
         if kind[i] == 0:
             cuda.atomic.add(ledger, 4, 1)
@@ -164,7 +165,7 @@ def cuda_kernels(feat: Features) -> KernelSet:
 
     def corrector(pos, vel, rho, acc, drho, nb, nfa, dt, pos_n, vel_n, rho_n, prm, status,
                   near, normal, shift, keys, counts, nx, ny, nz, ncells, tally, kind, ids,
-                  zones, ztype, next_id, capacity, ledger):
+                  zones, ztype, next_id, capacity, ledger, removed_rows):
         """Symplectic corrector. Each fluid particle gets its cell key for the next sort
         (``ncells`` if flagged) and is counted in ``counts``; the block's flagged particles,
         those inside solids and the largest depth inside one go to ``tally[3:6]``. With open
@@ -185,7 +186,8 @@ def cuda_kernels(feat: Features) -> KernelSet:
                 inside = 1.0
             if OPEN and code == OK:
                 pass_zone(k, pos, vel, rho, ids, kind, status, nb, nfa, capacity, zones, ztype,
-                          next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm)
+                          next_id, ledger, tally, keys, counts, nx, ny, nz, ncells, prm,
+                          removed_rows)
             count_cell(pos, nb + k, status[k] != 0, prm.ox, prm.oy, prm.oz, prm.inv_cell, nx,
                        ny, nz, ncells, keys, counts)
         if DBC and k < nb:
@@ -264,6 +266,13 @@ def cuda_kernels(feat: Features) -> KernelSet:
             counts[c] = 0
             c += cuda.gridsize(1)
 
+    def wall_jumps(pos, rho, nb, first_new, made, removed_rows, removed, prm):
+        """DBC with open boundaries: the walls' densities after the zones' pass (after the
+        corrector, which writes them)."""
+        b = cuda.grid(1)
+        if b < nb:
+            wall_kernel_jump_at(b, pos, rho, first_new, made, removed_rows, removed, prm)
+
     def move_boundary(ref_pos, ref_normal, bsolid, poses, nb, pos, vel, normal):
         b = cuda.grid(1)
         if b < nb:
@@ -278,6 +287,8 @@ def cuda_kernels(feat: Features) -> KernelSet:
         kernels["mdbc_ghost_density"] = mdbc_ghost_density
     if OPEN:
         kernels.update(buffer_state=buffer_state, buffer_write=buffer_write)
+    if OPEN and DBC:
+        kernels["wall_jumps"] = wall_jumps
     # float32 neighbour sums with fast maths (flush to zero, approximate division and square
     # root, fused multiply-adds): no finite-math assumption, so a NaN still reaches the
     # corrector's check, which is compiled without it.

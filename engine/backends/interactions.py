@@ -697,6 +697,29 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         ids[j] = new_id
         kind[j] = k + 1
 
+    def wall_kernel_jump_at(b, pos, rho, first_new, made, removed_rows, removed, prm):
+        """DBC with open boundaries: wall particle ``b``'s density after the zones made
+        particles (rows ``first_new .. first_new + made``) and removed some (rows
+        ``removed_rows[:removed]``) this step: ``+ m W`` for each one made within its support,
+        ``- m W`` for each one removed, kept at or above rho0 as the corrector keeps it.
+        Continuity follows a neighbour that moves, not one that appears or vanishes: a buffer
+        is as deep as the kernel's support so that the fluid never sees either, but the walls
+        beside it do, and without this a wall by an inlet's far side lost the W of every
+        particle made there (docs/validation.md, "Open boundaries")."""
+        xb, zb = pos[0, b], pos[DIM - 1, b]
+        yb = pos[1, b] if DIM == 3 else 0.0
+        w = 0.0
+        for j in range(first_new, first_new + made):
+            r2 = separation(xb, yb, zb, pos, j)[3]
+            if r2 < prm.support2:
+                w += wendland_w(math.sqrt(r2) * prm.inv_h, prm.alpha_d)
+        for k in range(removed):
+            r2 = separation(xb, yb, zb, pos, removed_rows[k])[3]
+            if r2 < prm.support2:
+                w -= wendland_w(math.sqrt(r2) * prm.inv_h, prm.alpha_d)
+        if w != 0.0:
+            rho[b] = max(rho[b] + prm.mass * w, prm.rho0)
+
     def predict_buffer_at(ii, pos, vel, rho, nb, half, pos_n, vel_n, rho_n):
         """Buffer particle ``nb + ii`` over the predictor's half step: carried by its velocity,
         which the open boundary sets, as it sets its density."""
@@ -797,6 +820,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         "zone_transition_at": build(zone_transition_at),
         "buffer_state_at": build(buffer_state_at),
         "make_inlet_particle_at": build(make_inlet_particle_at),
+        "wall_kernel_jump_at": build(wall_kernel_jump_at),
         "predict_buffer_at": build(predict_buffer_at),
         "correct_buffer_at": build(correct_buffer_at),
         "sensor_at": build(sensor_at)}

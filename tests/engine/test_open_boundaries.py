@@ -92,6 +92,62 @@ def test_the_ledger_balances_exactly_and_ids_stay_unique(tmp_path):
     assert np.count_nonzero(ids >= len(start.position)) <= led["made"]
 
 
+def _wall_kernel_sums(b) -> np.ndarray:
+    """Brute force: each boundary particle's m sum_j W_bj over the fluid and buffer particles."""
+    from scipy.spatial import cKDTree
+
+    from engine.kernels import wendland_w
+    a, prm = b.host_arrays(), b.params
+    pos = np.asarray(a["position"])
+    tree = cKDTree(pos[b.nb:])
+    sums = np.zeros(b.nb)
+    for k, near in enumerate(tree.query_ball_point(pos[:b.nb], 2 * prm.h)):
+        r = np.linalg.norm(pos[b.nb:][near] - pos[k], axis=1)
+        sums[k] = prm.mass * wendland_w(r / prm.h, prm.alpha_d).sum()
+    return sums
+
+
+def test_dbc_walls_beside_the_buffers_see_the_particles_made_and_removed_there():
+    # For a fixed wall particle DBC's continuity sum is exactly d/dt of its kernel sum
+    # m sum_j W_bj, so over a run its density changes as that sum does, but only if it is also
+    # told of the particles the zones make and remove within its support (continuity follows
+    # neighbours that move, not ones that appear or vanish). A fast inlet and outlet over a bed
+    # that runs on under both buffers make and remove 90-120 particles in 150 steps. The walls
+    # are lifted 150 kg/m^3 first, a bookkeeping device: DBC keeps a wall at or above rho0, and
+    # a wall held there no longer follows its sum.
+    from engine.backends.features import Features
+    from engine.run import make_backend
+    inlet = {**INLET, "points": [[0.0, 0.0], [0.0, 0.3]], "velocity": 0.5}
+    outlet = {"name": "out", "type": "outlet", "points": [[0.4, 0.0], [0.4, 0.3]],
+              "normal": [-1.0, 0.0], "velocity": 0.5}
+    bed = {"type": "box", "name": "bed", "min": [-0.12, -0.04], "max": [0.52, 0.0]}
+    case = preset("open_channel_2d", open_boundaries={"zones": [inlet, outlet]}, probes=[],
+                  geometry={"fluid": [{"type": "box", "min": [0, 0], "max": [0.4, 0.3]}],
+                            "solids": [bed]},
+                  fluid={"sound_speed": {"c0": 5.0}})
+    b = make_backend("cpu", case, build_particles(case), Features.from_case(case), threads=1)
+    b.rho[:b.nb] += 150.0
+    sums0, rho0 = _wall_kernel_sums(b), np.array(b.rho[:b.nb])
+    lowest = rho0.copy()
+    dt, t = math.inf, 0.0
+    for _ in range(150):
+        out = b.step(dt, 0.0, t)
+        dt, t = out.dt_next, t + out.dt
+        lowest = np.minimum(lowest, b.rho[:b.nb])
+    b.drop_removed()
+    made, removed = b.ledger_counts()[:2]
+    assert made >= 50 and removed >= 50
+    x = np.asarray(b.host_arrays()["position"])[:b.nb, 0]
+    beside = (np.abs(x + 0.04) < 0.03) | (np.abs(x - 0.44) < 0.03)   # the buffers' far sides
+    followed = lowest > case.fluid.rho0
+    assert np.count_nonzero(beside & followed) >= 40
+    error = np.abs((b.rho[:b.nb] - rho0) - (_wall_kernel_sums(b) - sums0))
+    # 0.5 kg/m^3 bounds the time integration's error over the run (0.3 at the walls no particle
+    # is made or removed near); one particle made at 0.9 of the support unaccounted for is
+    # m W = 0.4 kg/m^3, at half the support 26, and without this the walls were 422 off.
+    assert error[followed].max() <= 0.5
+
+
 def test_resume_in_the_middle_of_an_open_boundary_run_gives_the_uninterrupted_run(tmp_path):
     case = channel(zones=(INLET, OUTLET), time={"end": 2.0})
     whole, half = tmp_path / "whole", tmp_path / "half"
