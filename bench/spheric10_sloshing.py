@@ -18,6 +18,11 @@ running it again: runs made side by side, one method each, are then tabled and p
 
 ``--c0`` sets the speed of sound [m/s] (default: the preset's, 10 sqrt(g H) from the 0.093 m
 fill, 9.55 m/s): what a stiffer fluid does to the impact peaks, at a proportionally smaller dt.
+
+``--fluid-points 0.0039,0.004`` also reads, at every probe sample, the fluid's Shepard pressure
+at points carried with the tank these distances [m] from sensor 1 along the wall's normal
+(DualSPHysics compares 3.9 mm into the fluid), and tables their peaks beside the wall's (a dry
+point reads 0 Pa, as the dry sensor does).
 """
 
 from __future__ import annotations
@@ -28,12 +33,17 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench._common import preset_case  # noqa: E402
-from engine.comparison import compare_with_reference  # noqa: E402
+from engine.analysis import moving_mean  # noqa: E402
+from engine.comparison import compare_with_reference, pair_peaks, peaks  # noqa: E402
+from engine.motion import carried  # noqa: E402
 from engine.presets import preset_dict  # noqa: E402
-from engine.run import Simulation  # noqa: E402
+from engine.probes import SHEPARD_MIN  # noqa: E402
+from engine.run import Callbacks, Simulation  # noqa: E402
 
 SPAN = (2.0, 7.6)
 
@@ -48,12 +58,53 @@ def sloshing_case(method, dp, fixed=False, **overrides):
                        physics={"boundary": method}, **overrides)
 
 
-def run(method, dp, t_end, threads, folder, fixed=False, c0=None):
+SENSOR, NORMAL = np.array([-0.45, 0.0, 0.093]), np.array([1.0, 0.0, 0.0])
+
+
+class FluidPoints:
+    """The fluid's Shepard pressure at points carried with the tank, ``offsets`` [m] from
+    sensor 1 along the wall's normal, at each of the sensor's samples."""
+
+    def __init__(self, offsets):
+        self.offsets, self.sim = offsets, None
+        self.t, self.p = [], [[] for _ in offsets]
+
+    def __call__(self, name, index, t, value):
+        if name != "sensor1":
+            return
+        b = self.sim.backend
+        self.t.append(t)
+        for o, out in zip(self.offsets, self.p):
+            x, _, z = carried(b.poses[0], SENSOR + o * NORMAL)
+            sw, spw = b.probe_point_sums([x, z])
+            out.append(float(spw / sw) if sw >= SHEPARD_MIN else 0.0)
+
+
+def run(method, dp, t_end, threads, folder, fixed=False, c0=None, points=None):
     extra = {"fluid": {"sound_speed": {"c0": c0}}} if c0 else {}
     case = sloshing_case(method, dp, fixed,
                          time={"end": t_end, "output_interval": max(t_end / 4, 0.05)},
                          output={"vtk": False}, **extra)
-    return Simulation(case, folder, threads=threads).run()
+    sim = Simulation(case, folder, threads=threads,
+                     callbacks=Callbacks(on_probe=points) if points else None)
+    if points:
+        points.sim = sim
+    report = sim.run()
+    if points:
+        (Path(folder) / "fluid_points.json").write_text(json.dumps(
+            {"offsets": points.offsets, "time": points.t, "pressure": points.p}))
+    return report
+
+
+def fluid_point_pairs(folder: Path, c: dict):
+    """``(offset, peak pairs)`` of each fluid point of a run, against the experiment's peaks."""
+    rec = json.loads((folder / "fluid_points.json").read_text())
+    ref = [(p.time_ref, p.value_ref) for p in c["pairs"]]
+    t = np.asarray(rec["time"])
+    inside = (t >= SPAN[0]) & (t <= SPAN[1])
+    for o, p in zip(rec["offsets"], rec["pressure"]):
+        sm = moving_mean(t, np.asarray(p), c["window"])
+        yield o, pair_peaks(ref, peaks(t[inside], sm[inside], 0.5), 0.5)
 
 
 def finished(folder: Path):
@@ -77,6 +128,8 @@ def main(argv=None):
     ap.add_argument("--cost-span", type=float, default=0.0)
     ap.add_argument("--c0", type=float, default=None)
     ap.add_argument("--reuse", action="store_true")
+    ap.add_argument("--fluid-points", default="",
+                    help="distances [m] from sensor 1 into the fluid to read it at too")
     args = ap.parse_args(argv)
     results = []
     print("| method | dp [m] | t_exp [s] | t [s] | dt [ms] | p_exp [Pa] | p [Pa] | dp [%] | "
@@ -84,19 +137,19 @@ def main(argv=None):
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
         folder = Path(args.out) / f"{method}_dp{args.dp:g}{f'_c{args.c0:g}' if args.c0 else ''}"
-        report = (args.reuse and finished(folder)) or run(method, args.dp, args.t_end,
-                                                          args.threads, folder, c0=args.c0)
+        offsets = [float(o) for o in args.fluid_points.split(",") if o]
+        report = (args.reuse and finished(folder)) or run(
+            method, args.dp, args.t_end, args.threads, folder, c0=args.c0,
+            points=FluidPoints(offsets) if offsets else None)
         c = compare_with_reference(folder, "spheric_test10", "sensor1", span=SPAN)
         label = method + (f" c0 {args.c0:g}" if args.c0 else "")
         results.append((method, c, report))
-        for p in c["pairs"]:
-            t = "-" if p.time is None else f"{p.time:.3f}"
-            dt = "-" if p.time is None else f"{1e3 * p.time_error:+.0f}"
-            v = "-" if p.value is None else f"{p.value:.0f}"
-            dv = "-" if p.value is None else f"{100 * p.value_error:+.0f}"
-            print(f"| {label} | {args.dp:g} | {p.time_ref:.3f} | {t} | {dt} | {p.value_ref:.0f} "
-                  f"| {v} | {dv} | {c['rms']:.0f} | {report.wall_time_s:.0f} | "
-                  f"{ms_per_step(report):.2f} |", flush=True)
+        rows = [(label, c["pairs"])]
+        if offsets:
+            rows += [(f"{label}, fluid {1e3 * o:g} mm", pairs)
+                     for o, pairs in fluid_point_pairs(folder, c)]
+        for name, pairs in rows:
+            print_rows(name, args.dp, pairs, c["rms"], report)
     if args.plot:
         plot(results, args.dp, args.plot)
     if args.cost_span > 0:
@@ -109,6 +162,17 @@ def main(argv=None):
             print(f"{method} dp {args.dp:g}, first {args.cost_span:g} s: rolling "
                   f"{cost[False]:.3f} ms/step, fixed {cost[True]:.3f} ms/step, ratio "
                   f"{cost[False] / cost[True]:.3f}", flush=True)
+
+
+def print_rows(label, dp, pairs, rms, report):
+    for p in pairs:
+        t = "-" if p.time is None else f"{p.time:.3f}"
+        dt = "-" if p.time is None else f"{1e3 * p.time_error:+.0f}"
+        v = "-" if p.value is None else f"{p.value:.0f}"
+        dv = "-" if p.value is None else f"{100 * p.value_error:+.0f}"
+        print(f"| {label} | {dp:g} | {p.time_ref:.3f} | {t} | {dt} | {p.value_ref:.0f} "
+              f"| {v} | {dv} | {rms:.0f} | {report.wall_time_s:.0f} | "
+              f"{ms_per_step(report):.2f} |", flush=True)
 
 
 def plot(results, dp, path):
