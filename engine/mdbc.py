@@ -111,8 +111,8 @@ def solve_ghost_system_3d(a00, a01, a02, a03, a10, a11, a12, a13,
     return rho_g, s_x, s_y, s_z, norm_a * norm_i
 
 
-def boundary_density(kernel_sum, shepard_sum, rho_g, slope_dot_offset, cond, cond_max, rho0,
-                     floor):
+def boundary_density(kernel_sum, shepard_sum, rho_g, slope_dot_offset, lift, cond, cond_max,
+                     rho0, floor):
     """Density of a boundary particle from its ghost node (Eqs. 11 and 12).
 
     - no fluid neighbour (``kernel_sum == 0``): rho0, the rest state of a dry wall (the paper
@@ -123,8 +123,11 @@ def boundary_density(kernel_sum, shepard_sum, rho_g, slope_dot_offset, cond, con
       of Eq. 11 with zero gradient;
     - otherwise Eq. 12: ``rho_b = rho_g + (r_b - r_g) . grad rho_g`` where
       ``slope_dot_offset = (r_b - r_g) . grad rho_g``.
-    The result is kept at or above ``floor``: rho0 keeps the wall from pulling fluid in with a
-    negative pressure; 0 lets it hold the tension the fluid beside it holds.
+    Wet, ``lift`` is added in either case: 0 for the paper's rule; the hydrostatic density
+    difference over ``r_b - r_g`` for pressure cloning (``physics.mdbc_wall_density``), which
+    passes a zero slope. The result is kept at or above ``floor``: rho0 keeps the wall from
+    pulling fluid in with a negative pressure; 0 lets it hold the tension the fluid beside it
+    holds.
     """
     if kernel_sum == ZERO:
         return rho0
@@ -132,4 +135,4 @@ def boundary_density(kernel_sum, shepard_sum, rho_g, slope_dot_offset, cond, con
         rho_b = rho_g + slope_dot_offset
     else:
         rho_b = shepard_sum / kernel_sum
-    return max(rho_b, floor)
+    return max(rho_b + lift, floor)

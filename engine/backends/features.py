@@ -118,6 +118,8 @@ class Params(NamedTuple):
     contact: float           # dp/2: distance from a wall's interface within which no-penetration acts
     inside_depth: float      # depth behind a wall's interface counted as inside a solid
     wall_floor: float        # least mDBC wall density (rho0, or 0 with wall tension)
+    wall_slope: float        # mDBC: 1 for Eq. 12's fitted slope, 0 with pressure cloning
+    wall_lift: float         # mDBC: rho0/c0^2 with pressure cloning (hydrostatic lift), else 0
     shift_ah: float          # shifting: A h (Eq. 13's D = A h |u| dt)
     shift_tfs: float         # shifting: free-surface threshold of div r
     shift_inv_span: float    # shifting: 1 / (dim - TFS)
@@ -145,6 +147,7 @@ def make_params(case: Case, grid: Grid) -> Params:
     delta = case.physics.density_diffusion.delta
     shifting = case.physics.shifting
     tfs = shifting.threshold(dim)
+    cloning = case.physics.mdbc_wall_density == "hydrostatic"
     return Params(
         h=h, inv_h=1.0 / h, support2=4.0 * h * h, alpha_d=wendland_alpha(dim, h),
         grad_coef=wendland_grad_coef(dim, h), eta2=0.01 * h * h,
@@ -157,6 +160,7 @@ def make_params(case: Case, grid: Grid) -> Params:
         contact=0.5 * case.dp,
         inside_depth=case.guards.inside_depth * case.dp,
         wall_floor=0.0 if case.physics.wall_tension else rho0,
+        wall_slope=0.0 if cloning else 1.0, wall_lift=rho0 / c0 ** 2 if cloning else 0.0,
         shift_ah=shifting.coefficient * h, shift_tfs=tfs, shift_inv_span=1.0 / (dim - tfs),
         shift_cap=shifting.max_fraction * case.dp,
         rho_min=case.guards.density_range[0], rho_max=case.guards.density_range[1],

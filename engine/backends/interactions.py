@@ -560,9 +560,16 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         a00, b0, rho_g, slope, cond = linear_fit_at(gx, gy, gz, xb, yb, zb, pos, rho, rho,
                                                     fstart, nx, ny, nz, prm)
         cond_max, rho0, floor = REAL(prm.cond_max), REAL(prm.rho0), REAL(prm.wall_floor)
-        rho[b] = boundary_density(a00, b0, rho_g, slope, cond, cond_max, rho0, floor)
-        rho_wall[b] = boundary_density(a00, b0, rho_g, HALF * slope, cond, cond_max, rho0,
-                                       floor)
+        # Pressure cloning (physics.mdbc_wall_density): gravity's hydrostatic density change
+        # over r_b - r_g = -2 n_b, rho0 g . (r_b - r_g) / c0^2, in place of the fitted slope.
+        g_n = prm.gx * normal[0, b] + prm.gz * normal[DIM - 1, b]
+        if DIM == 3:
+            g_n += prm.gy * normal[1, b]
+        lift = REAL(-2.0 * prm.wall_lift * g_n)
+        slope = REAL(prm.wall_slope) * slope
+        rho[b] = boundary_density(a00, b0, rho_g, slope, lift, cond, cond_max, rho0, floor)
+        rho_wall[b] = boundary_density(a00, b0, rho_g, HALF * slope, HALF * lift, cond,
+                                       cond_max, rho0, floor)
         wall_sum[b] = a00
 
     def predict_fluid_at(ii, pos, vel, rho, acc, drho, nb, half, pos_n, vel_n, rho_n):
@@ -670,8 +677,8 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
         else:
             a00, b0, f_g, slope, cond = linear_fit_at(mx, my, mz, x, y, z, pos, rho, rho,
                                                       fstart, nx, ny, nz, prm)
-            rho_out[ii] = boundary_density(a00, b0, f_g, slope, cond, cond_max, REAL(prm.rho0),
-                                           REAL(prm.wall_floor))
+            rho_out[ii] = boundary_density(a00, b0, f_g, slope, ZERO, cond, cond_max,
+                                           REAL(prm.rho0), REAL(prm.wall_floor))
         for d in range(DIM):
             col = d if d < DIM - 1 or DIM == 3 else 2      # the zone table is in (x, y, z)
             if ztype[k] == INLET:
@@ -683,7 +690,7 @@ def particle_functions(feat: Features, physics: dict, device, pair_device=None) 
                 # extrapolated from the few neighbours of a splash throws buffer particles.
                 a00, b0, f_g, slope, cond = linear_fit_at(mx, my, mz, x, y, z, pos, rho,
                                                           vel[d], fstart, nx, ny, nz, prm)
-                vel_out[d, ii] = boundary_density(a00, b0, f_g, slope, cond, -ONE, ZERO,
+                vel_out[d, ii] = boundary_density(a00, b0, f_g, slope, ZERO, cond, -ONE, ZERO,
                                                   -math.inf)
 
     def make_inlet_particle_at(i, j, new_id, k, pos, vel, rho, ids, kind, zones):

@@ -79,6 +79,16 @@ class Physics(StrictModel):
         100.0, gt=1, description="mDBC: largest condition number of the scaled ghost system "
                                  "(Eq. 9/10) that is solved; above it the Shepard value (Eq. 11) "
                                  "is used. Default 100.")
+    mdbc_wall_density: Literal["gradient", "hydrostatic"] = Field(
+        "gradient", description="mDBC: how a wall particle's density is carried from its ghost "
+                                "node. gradient: the paper's Eq. 12, the ghost's value plus the "
+                                "fitted density gradient over the offset (up to 7 dp for the "
+                                "deepest layer). hydrostatic: DualSPHysics 5.4's pressure "
+                                "cloning, the ghost's value plus the hydrostatic pressure of "
+                                "gravity over the offset, rho0 g . (r_b - r_g) (the walls' own "
+                                "acceleration is not added), so that the steep gradient of an "
+                                "impact front is not carried into the wall. The two agree in "
+                                "still water. Default gradient.")
     wall_tension: bool = Field(
         False, description="mDBC: let the walls' extrapolated density fall below rho0, i.e. "
                            "hold the tension of the fluid beside them, instead of flooring it "

@@ -177,13 +177,16 @@ def test_the_energy_guard_sums_the_same_on_the_device():
     assert gpu.fluid_energy(guards) == pytest.approx(cpu.fluid_energy(guards), rel=1e-12)
 
 
-def test_a_rolling_tank_agrees_with_the_cpu_step_by_step():
-    # A small closed tank rolling 20 degrees at 10 Hz about its bottom centre, mDBC: the walls'
-    # re-sort and placement run on the device. The domain puts a cell edge 1 mm below the
-    # bottom wall's outer row, so within 30 steps (under 4 degrees: the wall speed limits dt)
-    # about 25 walls change cell, and more over the device's 300. In float64 both backends
-    # round the same sums in different orders (1e-16 each).
-    case = rolling_tank(domain={"min": [-0.22, -0.1135], "max": [0.22, 0.25]})
+@pytest.mark.parametrize("wall_density", ["gradient", "hydrostatic"])
+def test_a_rolling_tank_agrees_with_the_cpu_step_by_step(wall_density):
+    # A small closed tank rolling 20 degrees at 10 Hz about its bottom centre, mDBC (both rules
+    # for the walls' density): the walls' re-sort and placement run on the device. The domain
+    # puts a cell edge 1 mm below the bottom wall's outer row, so within 30 steps (under 4
+    # degrees: the wall speed limits dt) about 25 walls change cell, and more over the
+    # device's 300. In float64 both backends round the same sums in different orders (1e-16
+    # each).
+    case = rolling_tank(domain={"min": [-0.22, -0.1135], "max": [0.22, 0.25]},
+                        physics={"boundary": "mdbc", "mdbc_wall_density": wall_density})
     cpu, gpu = _pair(case)
     nb = cpu.nb
     cell_at_start = dict(zip(cpu.ids[:nb].tolist(), cpu.keys[:nb].tolist()))

@@ -104,12 +104,15 @@ def test_few_neighbours_fall_back_to_shepard_and_none_leaves_the_wall_at_rest(di
 
 
 def test_boundary_density_rules():
-    # kernel sum, Shepard sum, rho_g, slope . offset, condition number, its limit, rho0
-    assert boundary_density(0.0, 0.0, 0.0, 0.0, np.inf, 100.0, 1000.0, 1000.0) == 1000.0   # dry
-    assert boundary_density(0.5, 505.0, 0.0, 0.0, 1e9, 100.0, 1000.0, 1000.0) == 1010.0  # Shepard
-    assert boundary_density(1.0, 0.0, 1003.0, 2.0, 10.0, 100.0, 1000.0, 1000.0) == 1005.0
-    assert boundary_density(1.0, 0.0, 990.0, 2.0, 10.0, 100.0, 1000.0, 1000.0) == 1000.0
-    assert boundary_density(1.0, 0.0, 990.0, 2.0, 10.0, 100.0, 1000.0, 0.0) == 992.0  # tension
+    # kernel sum, Shepard sum, rho_g, slope . offset, lift, condition number, its limit, floor
+    assert boundary_density(0.0, 0.0, 0.0, 0.0, 3.0, np.inf, 100.0, 1000.0, 1000.0) == 1000.0
+    assert boundary_density(0.5, 505.0, 0.0, 0.0, 0.0, 1e9, 100.0, 1000.0, 1000.0) == 1010.0
+    assert boundary_density(1.0, 0.0, 1003.0, 2.0, 0.0, 10.0, 100.0, 1000.0, 1000.0) == 1005.0
+    assert boundary_density(1.0, 0.0, 990.0, 2.0, 0.0, 10.0, 100.0, 1000.0, 1000.0) == 1000.0
+    assert boundary_density(1.0, 0.0, 990.0, 2.0, 0.0, 10.0, 100.0, 1000.0, 0.0) == 992.0
+    # pressure cloning's lift counts in both branches, the dry wall stays at rest
+    assert boundary_density(0.5, 505.0, 0.0, 0.0, 3.0, 1e9, 100.0, 1000.0, 1000.0) == 1013.0
+    assert boundary_density(1.0, 0.0, 1003.0, 0.0, 3.0, 10.0, 100.0, 1000.0, 1000.0) == 1006.0
 
 
 def _ghost_of(case, point):

@@ -90,7 +90,9 @@ def test_pressure_probe_reports_missing_samples_with_a_reason(tmp_path):
     assert row[1:] == ["", ""]
 
 
-def test_wall_pressure_probe_reads_hydrostatics_on_the_wall_within_1_percent(tmp_path):
+@pytest.mark.parametrize("wall_density", ["gradient", "hydrostatic"])
+def test_wall_pressure_probe_reads_hydrostatics_on_the_wall_within_1_percent(tmp_path,
+                                                                             wall_density):
     # Sensors on the side wall itself (x = 0) and a 5 cm sensor on the bed, mDBC's wall force
     # averaged over each probe interval, against rho g (H - z) at the sensor: the mean over
     # the second half of 2 s (after the acoustic start-up has rung down) within 1 % of rho g H
@@ -101,7 +103,8 @@ def test_wall_pressure_probe_reads_hydrostatics_on_the_wall_within_1_percent(tmp
               for k, z in enumerate(WALL_Z)]
     probes += [{"type": "wall_pressure", "name": "bed", "position": [0.3, 0.0],
                 "diameter": 0.05}]
-    case = tank_2d(dp=0.02, depth=H, boundary="mdbc", end=2.0, probes=probes)
+    case = tank_2d(dp=0.02, depth=H, boundary="mdbc", end=2.0, probes=probes,
+                   mdbc_wall_density=wall_density)
     Simulation(case, tmp_path).run()
     with h5py.File(tmp_path / "result.h5") as f:
         for name, z in [(f"w{k}", z) for k, z in enumerate(WALL_Z)] + [("bed", 0.0)]:

@@ -29,7 +29,7 @@ def simple_wave_pressure() -> float:
     return b * (r ** GAMMA - 1)
 
 
-def piston_case(method: str, gap: float, t_end: float):
+def piston_case(method: str, gap: float, t_end: float, wall_density: str = "gradient"):
     """Water from ``gap`` to ``gap + L`` in a channel H high, a piston face at x = 0 moving
     at V from t = 0; a wall sensor on the face and a pressure probe in the water."""
     return case_from_dict({
@@ -44,41 +44,44 @@ def piston_case(method: str, gap: float, t_end: float):
                 {"type": "box", "name": "piston", "min": [-0.1, 0.0], "max": [0.0, H],
                  "motion": {"type": "translation", "direction": [1.0, 0.0],
                             "displacement": {"time": [0.0, 10.0], "value": [0.0, 10 * V]}}}]},
-        "physics": {"boundary": method},
+        "physics": {"boundary": method, "mdbc_wall_density": wall_density},
         "time": {"end": t_end, "probe_interval": 2e-4, "output_interval": t_end},
         "output": {"vtk": False},
         "probes": [{"type": "wall_pressure", "name": "piston", "position": [0.0, H / 2]}]})
 
 
-def piston_series(tmp_path, method, gap, t_end):
-    Simulation(piston_case(method, gap, t_end), tmp_path, threads=1).run()
+def piston_series(tmp_path, method, gap, t_end, wall_density="gradient"):
+    Simulation(piston_case(method, gap, t_end, wall_density), tmp_path, threads=1).run()
     d = np.genfromtxt(tmp_path / "probes.csv", delimiter=",", names=True)
     return d["time_s"], d["piston_Pa"]
 
 
-@pytest.mark.parametrize("method", ["dbc", "mdbc"])
-def test_a_wall_set_moving_into_water_feels_the_water_hammer(tmp_path, method):
+@pytest.mark.parametrize("method, wall_density", [("dbc", "gradient"), ("mdbc", "gradient"),
+                                                  ("mdbc", "hydrostatic")])
+def test_a_wall_set_moving_into_water_feels_the_water_hammer(tmp_path, method, wall_density):
     # Water against the face from the start. The mean over the middle 80 % of the 2L/c0 the
     # wave lasts within 15 % of theory: SPH spreads the wave's front over the kernel (2h =
     # 0.04 m, a twelfth of L) and the impulsive start rings at the kernel's acoustic period;
     # DBC reads h into the water, which the wave reaches later (0.87 of theory on average
     # here, mDBC 0.92).
     p_wave = simple_wave_pressure()
-    t, p = piston_series(tmp_path, method, 0.0, 1.8 * L / C0)
+    t, p = piston_series(tmp_path, method, 0.0, 1.8 * L / C0, wall_density)
     plateau = (t > 0.1 * 2 * L / C0) & (t < 0.9 * 2 * L / C0)
     assert np.all(np.isfinite(p[plateau]))
     assert abs(p[plateau].mean() / p_wave - 1) < 0.15
     assert np.nanmax(p) < 1.3 * p_wave
 
 
-def test_a_wall_reaching_water_across_a_gap_reads_the_water_hammer_not_more(tmp_path):
+@pytest.mark.parametrize("wall_density", ["gradient", "hydrostatic"])
+def test_a_wall_reaching_water_across_a_gap_reads_the_water_hammer_not_more(tmp_path,
+                                                                             wall_density):
     # The piston closes a 5 cm gap at V. The fluid's front keeps its distance as the wall comes
     # within the kernel's reach, so the ghost nodes of the wall's outer layer lie outside the
     # water: the interface pressure extrapolated there read 3.4 times theory (35.8 kPa against
     # 10.5 kPa). The wall's force on the fluid is the momentum it gives the water: its peak
     # stays within the ringing of the contact from rest above (30 %).
     p_wave = simple_wave_pressure()
-    t, p = piston_series(tmp_path, "mdbc", 0.05, 0.05 / V + 0.8 * L / C0)
+    t, p = piston_series(tmp_path, "mdbc", 0.05, 0.05 / V + 0.8 * L / C0, wall_density)
     wet = np.isfinite(p)
     assert wet.any() and not wet[0]                 # dry until the water is within reach
     assert 0.8 * p_wave < np.nanmax(p) < 1.3 * p_wave
