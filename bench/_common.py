@@ -54,6 +54,21 @@ def pair_count(b) -> int:
     return total
 
 
+WALL_DENSITY_RULES = ("gradient", "hydrostatic")
+
+
+def method_physics(method: str) -> dict:
+    """The physics overrides a benchmark's method name stands for: ``dbc``, ``mdbc`` (with the
+    case's rule for the walls' density), or ``mdbc-gradient`` / ``mdbc-hydrostatic``
+    (``physics.mdbc_wall_density``)."""
+    boundary, _, rule = method.partition("-")
+    if boundary not in ("dbc", "mdbc") or (rule and (boundary == "dbc"
+                                                     or rule not in WALL_DENSITY_RULES)):
+        raise SystemExit(f"--methods: {method!r} is not dbc, mdbc, mdbc-gradient or "
+                         "mdbc-hydrostatic")
+    return {"boundary": boundary, **({"mdbc_wall_density": rule} if rule else {})}
+
+
 def preset_case(name: str, **overrides):
     """A shipped preset with ``overrides`` deep-merged into it."""
     import copy

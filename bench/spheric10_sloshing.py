@@ -13,6 +13,9 @@ cost (placing them twice a step, re-sorting them into cells).
         [--threads 2] [--out runs/spheric10] [--plot docs/spheric10_sensor1.png]
         [--cost-span 0.5] [--c0 22.3] [--reuse]
 
+A method is ``dbc``, ``mdbc`` (the preset's rule for the walls' density, the paper's),
+``mdbc-gradient`` or ``mdbc-hydrostatic`` (pressure cloning; ``physics.mdbc_wall_density``).
+
 ``--reuse`` takes a method's finished run from its folder (its ``report.json``) instead of
 running it again: runs made side by side, one method each, are then tabled and plotted together.
 
@@ -37,7 +40,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench._common import preset_case  # noqa: E402
+from bench._common import method_physics, preset_case  # noqa: E402
 from engine.analysis import moving_mean  # noqa: E402
 from engine.comparison import compare_with_reference, pair_peaks, peaks  # noqa: E402
 from engine.motion import carried  # noqa: E402
@@ -55,7 +58,7 @@ def sloshing_case(method, dp, fixed=False, **overrides):
         tank["motion"] = None
         overrides["geometry"] = {"solids": [tank]}
     return preset_case("spheric_test10_sloshing", resolution={"dp": dp},
-                       physics={"boundary": method}, **overrides)
+                       physics=method_physics(method), **overrides)
 
 
 SENSOR, NORMAL = np.array([-0.45, 0.0, 0.093]), np.array([1.0, 0.0, 0.0])

@@ -9,6 +9,9 @@ experiment to a PNG.
 
     python bench/spheric2_impacts.py --dp 0.04 --t-end 6 [--methods dbc,mdbc] [--coefsound 10,20]
         [--threads 2] [--out runs/spheric2] [--plot docs/spheric2_impacts.png]
+
+A method is ``dbc``, ``mdbc`` (the preset's rule for the walls' density), ``mdbc-gradient`` or
+``mdbc-hydrostatic`` (``physics.mdbc_wall_density``).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench._common import preset_case  # noqa: E402
+from bench._common import method_physics, preset_case  # noqa: E402
 from engine.analysis import measured, moving_mean, peak, window_mean  # noqa: E402
 from engine.io_hdf5 import read_probes  # noqa: E402
 from engine.refdata import REFERENCES  # noqa: E402
@@ -60,7 +63,7 @@ def figures(series: dict, exp: dict) -> dict:
 
 def run(method, dp, t_end, coefsound, threads, out):
     case = preset_case("spheric_test2_dam_break_3d", resolution={"dp": dp},
-                       physics={"boundary": method},
+                       physics=method_physics(method),
                        fluid={"sound_speed": {"coefsound": coefsound}},
                        time={"end": t_end, "output_interval": max(t_end / 10, 0.05),
                              "probe_interval": 0.001},
