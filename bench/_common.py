@@ -54,18 +54,18 @@ def pair_count(b) -> int:
     return total
 
 
-WALL_DENSITY_RULES = ("gradient", "hydrostatic")
-
-
 def method_physics(method: str) -> dict:
     """The physics overrides a benchmark's method name stands for: ``dbc``, ``mdbc`` (with the
-    case's rule for the walls' density), or ``mdbc-gradient`` / ``mdbc-hydrostatic``
-    (``physics.mdbc_wall_density``)."""
+    case's rule for the walls' density), or ``mdbc-RULE`` with RULE one of the schema's
+    ``physics.mdbc_wall_density`` values (``mdbc-gradient``, ``mdbc-hydrostatic``)."""
+    from typing import get_args
+
+    from engine.case.settings import Physics
+    rules = get_args(Physics.model_fields["mdbc_wall_density"].annotation)
     boundary, _, rule = method.partition("-")
-    if boundary not in ("dbc", "mdbc") or (rule and (boundary == "dbc"
-                                                     or rule not in WALL_DENSITY_RULES)):
-        raise SystemExit(f"--methods: {method!r} is not dbc, mdbc, mdbc-gradient or "
-                         "mdbc-hydrostatic")
+    if method not in ("dbc", "mdbc") and not (boundary == "mdbc" and rule in rules):
+        raise SystemExit(f"--methods: {method!r} is not dbc, mdbc or one of "
+                         + ", ".join(f"mdbc-{r}" for r in rules))
     return {"boundary": boundary, **({"mdbc_wall_density": rule} if rule else {})}
 
 
