@@ -132,6 +132,12 @@ class Backend:
             self.sort_fluid()
             self.removed_now = 0
 
+    def walls_see_zone_changes(self, made: int) -> bool:
+        """DBC with open boundaries: whether this step's zones' pass made (``made`` > 0; -1 when
+        the slots ran out and the run stops) or removed particles, which the walls beside the
+        buffers must then be told of (``wall_kernel_jump_at``)."""
+        return self.features.boundary == "dbc" and made >= 0 and bool(made or self.removed_now)
+
     def wall_from_fluid(self):
         """mDBC: every wall particle's density from the fluid now. A step gives it only to the
         particles its forces and sensors read (the rest keep an older value, which nothing

@@ -158,7 +158,7 @@ class CpuBackend(Backend):
                                              z.types, self.next_id[0], self.ob_counts,
                                              self.zone_action, self.zone_of, self.zone_removed)
         self.removed_now = int(self.ob_counts[1] - removed)
-        if self.features.boundary == "dbc" and made >= 0 and (made or self.removed_now):
+        if self.walls_see_zone_changes(made):
             self.kernels.wall_jumps(self.pos, self.rho, self.nb, self.nb + self.nfa, made,
                                     self.zone_removed, self.removed_now, self.params)
         if made > 0:

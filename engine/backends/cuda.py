@@ -251,8 +251,7 @@ class CudaBackend(Backend):
         self.made = -1 if t[gk.TALLY_FULL] > 0 else int(t[gk.TALLY_MADE])
         if self.zones is not None:
             self.held_host += t[gk.TALLY:].astype(np.int64)
-            if self.features.boundary == "dbc" and self.made >= 0 and (self.made
-                                                                        or self.removed_now):
+            if self.walls_see_zone_changes(self.made):
                 self._go(self.kernels.wall_jumps, self.nb, self.pos, self.rho, self.nb,
                          self.nb + self.nfa, self.made, self.zone_removed, self.removed_now,
                          self.params)
